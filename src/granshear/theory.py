@@ -1,0 +1,317 @@
+"""Grad's kinetic theory of the uniformly sheared dilute gas with the step restitution law.
+
+Every function takes reduced quantities (m = d = v_c = 1 unless ``v_c`` is given; see
+:mod:`granshear`) and is vectorised over ``T``: arrays in, arrays out.
+
+The equations are those of the paper:
+
+- Ω_5^(1), Ω_7^(1), Ω_7^(2) in closed form (Eq. after "can be evaluated analytically"). They are
+  written here as convex combinations of the constant-e values with the weights of the regular
+  incomplete gamma functions, e.g. Ω_5^(1) = 2[(1−e1²) P(2, x) + (1−e2²) Q(2, x)] with
+  Q(2, x) = (1 + x) e^{−x}, P = 1 − Q. That is algebraically the paper's form and has no cancellation
+  at either end (T → 0 or ∞, e → 1).
+- ζ = (√(2π)/3) n d² v_T Ω_5^(1), ν = (√(2π)/15) n d² v_T (Ω_7^(1) + 3/2 Ω_7^(2)), v_T = √(2T/m),
+  x = m v_c²/(4T).
+- The steady state, Eq. (steady): γ̇ = ν √(3ζ / 2(ν−ζ)), ΔT = 3ζT/ν,
+  P_xy = −(nT/ν) √(3ζ(ν−ζ)/2), η = nT(ν−ζ)/ν².
+- The Bagnold asymptotes of Eq. (Bagnold) for constant e.
+
+NOTES.md item 1: the paper's integral for Ω^(2) prints sin²θ cos²θ; the closed form corresponds
+to sin²θ cos³θ, which is what the quadrature test integrates.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+import numpy as np
+from scipy import optimize, special
+
+from .restitution import check_e, check_positive
+
+SQRT_PI = float(np.sqrt(np.pi))
+# ζ = A_ZETA n √T Ω5 and ν = A_NU n √T (Ω7^(1) + 3/2 Ω7^(2)): √(2π)/3 · √2 and √(2π)/15 · √2
+A_ZETA = 2.0 * SQRT_PI / 3.0
+A_NU = 2.0 * SQRT_PI / 15.0
+
+
+# ----------------------------------------------------------------------------- validation
+def check_pair(e1, e2) -> tuple[float, float]:
+    """Validate a restitution pair for the *theory*: each e in (0, 1], not both 1."""
+    e1 = check_e("e1", e1)
+    e2 = check_e("e2", e2)
+    if e1 == 1.0 and e2 == 1.0:
+        raise ValueError("e1 = e2 = 1 (elastic) has no sheared steady state: "
+                         "at least one of e1, e2 must be < 1 (allowed: 0 < e <= 1)")
+    return e1, e2
+
+
+def check_T(T) -> np.ndarray:
+    """Temperatures as a float array; every entry must be finite and > 0."""
+    T = np.asarray(T, dtype=float)
+    if T.size == 0:
+        raise ValueError("T is empty: give at least one temperature T* > 0")
+    bad = ~(np.isfinite(T) & (T > 0))
+    if bad.any():
+        raise ValueError(f"T must be finite and > 0 (T* = T/(m v_c^2)); got {T[bad].ravel()[:3]}")
+    return T
+
+
+def check_phi(phi) -> float:
+    phi = check_positive("phi", phi)
+    if phi >= np.pi / (3.0 * np.sqrt(2.0)):
+        raise ValueError(f"phi must be in (0, 0.7405) (below close packing), got {phi}")
+    return phi
+
+
+def number_density(phi: float) -> float:
+    """n* = n d³ = 6φ/π."""
+    return 6.0 * check_phi(phi) / np.pi
+
+
+# ----------------------------------------------------------------------------- Ω integrals
+def _x(T, v_c):
+    return (v_c * v_c) / (4.0 * T)
+
+
+def _oms(e):
+    """1 − e², as (1 − e)(1 + e): exact to round-off even for e = 1 − 1e-12."""
+    return (1.0 - e) * (1.0 + e)
+
+
+def _q2(x):
+    """Q(2, x) = (1 + x) e^{−x}: weight of collisions above v_c in Ω_5^(1) and Ω_7^(2)."""
+    return special.gammaincc(2.0, x)
+
+
+def _p2(x):
+    return special.gammainc(2.0, x)
+
+
+def _r(x):
+    """(1 + x + x²/3) e^{−x} = Q(2,x)/3 + 2 Q(3,x)/3: weight above v_c in Ω_7^(1)."""
+    return special.gammaincc(2.0, x) / 3.0 + 2.0 * special.gammaincc(3.0, x) / 3.0
+
+
+def _one_minus_r(x):
+    return special.gammainc(2.0, x) / 3.0 + 2.0 * special.gammainc(3.0, x) / 3.0
+
+
+def omega_5_1(e1, e2, T, v_c=1.0):
+    """Ω_5^(1) = 2[(1 − e1²) + (e1² − e2²)(1 + x) e^{−x}]."""
+    x = _x(check_T(T), check_positive("v_c", v_c))
+    return 2.0 * (_oms(e1) * _p2(x) + _oms(e2) * _q2(x))
+
+
+def omega_7_1(e1, e2, T, v_c=1.0):
+    """Ω_7^(1) = 12[(1 − e1²) + (e1² − e2²)(1 + x + x²/3) e^{−x}]."""
+    x = _x(check_T(T), check_positive("v_c", v_c))
+    return 12.0 * (_oms(e1) * _one_minus_r(x) + _oms(e2) * _r(x))
+
+
+def omega_7_2(e1, e2, T, v_c=1.0):
+    """Ω_7^(2) = 4[(1 + e1)² − (e1 − e2)(2 + e1 + e2)(1 + x) e^{−x}]."""
+    x = _x(check_T(T), check_positive("v_c", v_c))
+    return 4.0 * ((1.0 + e1) ** 2 * _p2(x) + (1.0 + e2) ** 2 * _q2(x))
+
+
+def _omega_derivatives(e1, e2, x):
+    """dΩ/dx for the three integrals (x = v_c²/4T), closed form."""
+    xe = x * np.exp(-x)  # x e^{-x}; no overflow for x >= 0
+    d5 = -2.0 * (e1 - e2) * (e1 + e2) * xe
+    d71 = -12.0 * (e1 - e2) * (e1 + e2) * (xe + x * xe) / 3.0
+    d72 = 4.0 * (e1 - e2) * (2.0 + e1 + e2) * xe
+    return d5, d71, d72
+
+
+# ----------------------------------------------------------------------------- rates
+def zeta(e1, e2, T, phi=0.01, v_c=1.0):
+    """Cooling rate ζ* = (√(2π)/3) n √(2T) Ω_5^(1)."""
+    T = check_T(T)
+    return A_ZETA * number_density(phi) * np.sqrt(T) * omega_5_1(e1, e2, T, v_c)
+
+
+def nu(e1, e2, T, phi=0.01, v_c=1.0):
+    """Grad's effective collision frequency ν* = (√(2π)/15) n √(2T) (Ω_7^(1) + 3/2 Ω_7^(2))."""
+    T = check_T(T)
+    w = omega_7_1(e1, e2, T, v_c) + 1.5 * omega_7_2(e1, e2, T, v_c)
+    return A_NU * number_density(phi) * np.sqrt(T) * w
+
+
+def fraction_above(T, v_c=1.0):
+    """Fraction of collisions with normal impact speed above v_c: e^{−m v_c²/4T}.
+
+    Exact for a Maxwellian; the Grad (traceless, second-rank) correction integrates to zero over
+    collision orientations, so it is also Grad's prediction.
+    """
+    return np.exp(-_x(check_T(T), check_positive("v_c", v_c)))
+
+
+def collision_frequency(T, phi=0.01, chi=1.0):
+    """Collisions per particle per unit time, 4 n d² χ √(πT/m) (χ = 1: Boltzmann; Enskog: χ(φ))."""
+    return 4.0 * number_density(phi) * chi * np.sqrt(np.pi * check_T(T))
+
+
+def chi_carnahan_starling(phi):
+    """Pair correlation at contact, Carnahan–Starling: (1 − φ/2)/(1 − φ)³."""
+    phi = check_phi(phi)
+    return (1.0 - 0.5 * phi) / (1.0 - phi) ** 3
+
+
+# ----------------------------------------------------------------------------- steady state
+@dataclass(frozen=True)
+class SteadyState:
+    """Grad's steady uniform shear flow, parametrised by T (arrays of the same shape)."""
+
+    T: np.ndarray
+    gamma_dot: np.ndarray
+    dT: np.ndarray
+    P_xy: np.ndarray
+    eta: np.ndarray
+    zeta: np.ndarray
+    nu: np.ndarray
+    fraction_above: np.ndarray
+
+    def __len__(self):
+        return np.size(self.T)
+
+    def take(self, idx) -> "SteadyState":
+        return SteadyState(**{f.name: np.asarray(getattr(self, f.name))[idx] for f in fields(self)})
+
+    def to_frame(self):
+        """A tidy table, one row per T, columns named with reduced units."""
+        import pandas as pd
+
+        return pd.DataFrame({
+            "T_star": np.ravel(self.T), "gamma_dot_star": np.ravel(self.gamma_dot),
+            "dT_star": np.ravel(self.dT), "P_xy_star": np.ravel(self.P_xy),
+            "eta_star": np.ravel(self.eta), "zeta_star": np.ravel(self.zeta),
+            "nu_star": np.ravel(self.nu), "fraction_above": np.ravel(self.fraction_above),
+        })
+
+
+def steady_state(e1, e2, T, phi=0.01, v_c=1.0) -> SteadyState:
+    """Grad's steady state at temperatures ``T`` for the step law (e1, e2) at volume fraction φ.
+
+    Returns γ̇*, ΔT*, P_xy*, η* (and ζ*, ν*, the fraction of collisions above v_c) as arrays of
+    the shape of ``T``.
+    """
+    e1, e2 = check_pair(e1, e2)
+    T = check_T(T)
+    v_c = check_positive("v_c", v_c)
+    z = zeta(e1, e2, T, phi, v_c)
+    w = nu(e1, e2, T, phi, v_c)
+    n = number_density(phi)
+    diff = w - z
+    if np.any(diff <= 0):  # cannot happen for 0 < e <= 1; a guard against silent NaN
+        raise FloatingPointError("nu <= zeta: no steady state (this indicates a bug)")
+    gamma_dot = w * np.sqrt(1.5 * z / diff)
+    dT = 3.0 * z / w * T
+    P_xy = -(n * T / w) * np.sqrt(1.5 * z * diff)
+    eta = n * T * diff / (w * w)
+    return SteadyState(T=T, gamma_dot=gamma_dot, dT=dT, P_xy=P_xy, eta=eta, zeta=z, nu=w,
+                       fraction_above=fraction_above(T, v_c))
+
+
+def dlog_gamma_dot_dlog_T(e1, e2, T, v_c=1.0):
+    """s(T) = d ln γ̇ / d ln T, in closed form. Independent of φ.
+
+    s → 1/2 in both constant-e limits (γ̇ ∝ √T, Bagnold); fold points are its roots.
+    """
+    e1, e2 = check_pair(e1, e2)
+    T = check_T(T)
+    x = _x(T, check_positive("v_c", v_c))
+    o5 = 2.0 * (_oms(e1) * _p2(x) + _oms(e2) * _q2(x))
+    o71 = 12.0 * (_oms(e1) * _one_minus_r(x) + _oms(e2) * _r(x))
+    o72 = 4.0 * ((1.0 + e1) ** 2 * _p2(x) + (1.0 + e2) ** 2 * _q2(x))
+    d5, d71, d72 = _omega_derivatives(e1, e2, x)
+    W, dW = o71 + 1.5 * o72, d71 + 1.5 * d72
+    D, dD = A_NU * W - A_ZETA * o5, A_NU * dW - A_ZETA * d5
+    # ln γ̇ = const + ½ ln T + ½ [ln Ω5 + 2 ln W − ln D]; d/d ln T = −x d/dx
+    # dΩ5/Ω5: both vanish exponentially when e1 = 1 and x → ∞; there, scale both by e^x
+    xc = np.minimum(x, 700.0)
+    scaled = -2.0 * (e1 - e2) * (e1 + e2) * x / (
+        2.0 * (_oms(e1) * _p2(x) * np.exp(xc) + _oms(e2) * (1.0 + x)))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        r5 = np.where(x > 50.0, scaled, d5 / np.where(x > 50.0, 1.0, o5))
+    return 0.5 - 0.5 * x * (r5 + 2.0 * dW / W - dD / D)
+
+
+# ----------------------------------------------------------------------------- Bagnold
+@dataclass(frozen=True)
+class Bagnold:
+    gamma_dot: np.ndarray
+    T: np.ndarray
+    dT: np.ndarray
+    eta: np.ndarray
+
+
+def bagnold(e, gamma_dot, phi=0.01) -> Bagnold:
+    """Bagnold asymptotes of Eq. (Bagnold) for constant e < 1: T, ΔT ∝ γ̇², η ∝ γ̇."""
+    e = check_e("e", e)
+    if e == 1.0:
+        raise ValueError("bagnold: e must be < 1 (an elastic gas has no Bagnold state)")
+    g = np.asarray(gamma_dot, dtype=float)
+    if np.any(~np.isfinite(g) | (g < 0)):
+        raise ValueError("gamma_dot must be finite and >= 0")
+    n = number_density(phi)
+    T = 5 * (2 + e) / (12 * np.pi * (1 - e) * (1 + e) ** 2 * (3 - e) ** 2) * g**2 / n**2
+    dT = 25 * (2 + e) / (12 * np.pi * (1 + e) ** 2 * (3 - e) ** 3) * g**2 / n**2
+    eta = (5 * np.sqrt(15) * (2 + e) ** 1.5
+           / (36 * np.pi * np.sqrt(1 - e) * (1 + e) ** 2 * (3 - e) ** 3)) * g / n
+    return Bagnold(gamma_dot=g, T=T, dT=dT, eta=eta)
+
+
+# ----------------------------------------------------------------------------- inversion
+LOG_T_RANGE = (np.log(1e-10), np.log(1e10))
+
+
+def temperatures_at(e1, e2, gamma_dot, phi=0.01, v_c=1.0, rtol=1e-13) -> np.ndarray:
+    """All T with γ̇(T) = ``gamma_dot`` (sorted): one value, or three inside the bistable window.
+
+    Solved on each monotonic piece of γ̇(T) between fold points by Brent's method.
+    """
+    from .sshape import fold_points  # local import: sshape builds on this module
+
+    e1, e2 = check_pair(e1, e2)
+    g = check_positive("gamma_dot", gamma_dot)
+    lg = np.log(g)
+    knots = [LOG_T_RANGE[0]] + [np.log(f.T) for f in fold_points(e1, e2, phi, v_c)] \
+        + [LOG_T_RANGE[1]]
+
+    def f(u):
+        return float(np.log(steady_state(e1, e2, np.exp(u), phi, v_c).gamma_dot)) - lg
+
+    roots = []
+    for a, b in zip(knots[:-1], knots[1:]):
+        fa, fb = f(a), f(b)
+        if fa == 0.0:
+            roots.append(a)
+        elif fa * fb < 0:
+            roots.append(optimize.brentq(f, a, b, xtol=1e-14, rtol=rtol))
+    if not roots and f(knots[-1]) == 0.0:
+        roots.append(knots[-1])
+    if not roots:
+        raise ValueError(f"gamma_dot={g} has no steady state for (e1, e2)=({e1}, {e2}) "
+                         f"with T in [1e-10, 1e10]")
+    return np.exp(np.array(sorted(set(roots))))
+
+
+def flow_curve(e1, e2, phi=0.01, T_min=1e-3, T_max=1e2, n=400, v_c=1.0) -> SteadyState:
+    """The steady state on a log-spaced T grid, with the fold temperatures inserted exactly and the
+    grid densified around them (so plotted folds are sharp)."""
+    from .sshape import fold_points
+
+    T_min, T_max = check_positive("T_min", T_min), check_positive("T_max", T_max)
+    if not T_max > T_min:
+        raise ValueError(f"T_max must be > T_min, got T_min={T_min}, T_max={T_max}")
+    if int(n) < 2:
+        raise ValueError(f"n must be >= 2, got {n}")
+    T = np.geomspace(T_min, T_max, int(n))
+    extra = []
+    for fp in fold_points(e1, e2, phi, v_c):
+        if T_min < fp.T < T_max:
+            extra.append(fp.T * np.exp(np.linspace(-0.05, 0.05, 41)))
+    if extra:
+        T = np.unique(np.concatenate([T] + extra))
+        T = T[(T >= T_min) & (T <= T_max)]
+    return steady_state(e1, e2, T, phi, v_c)

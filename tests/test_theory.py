@@ -1,0 +1,192 @@
+"""Grad theory: Ω closed forms against quadrature, Bagnold limits, extremes, bad input."""
+import numpy as np
+import pytest
+from scipy import integrate
+
+from granshear import theory as th
+from granshear.restitution import StepRestitution
+
+E_PAIRS = [(0.8, 0.99), (0.99, 0.8), (0.5, 0.95), (0.9, 0.9), (1.0, 0.7), (0.6, 1.0)]
+T_GRID = [0.01, 0.1, 0.25, 1.0, 10.0]
+
+
+def _quad_omega(kind, n, e1, e2, T):
+    """Integrate the paper's definitions of Ω_n^(i) over g ∈ (0, ∞), cos θ ∈ (0, 1).
+
+    e is evaluated at the normal impact speed v_n = g cosθ v_T with v_T = √(2T) (g is the relative
+    speed in units of v_T: the Maxwellian weight is e^{−g²/2}). The Ω^(2) integrand is
+    sin²θ cos³θ (NOTES.md item 1: the paper prints cos²θ, which contradicts its own closed form).
+    """
+    law = StepRestitution(e1, e2)
+    vT = np.sqrt(2.0 * T)
+    s = 1.0 / vT  # threshold in g cosθ
+
+    def inner(g):
+        def f(c):
+            e = law.e(g * c * vT)
+            if kind == 1:
+                w = (1.0 - e * e) * c**3
+            else:
+                w = (1.0 + e) ** 2 * (1.0 - c * c) * c**3
+            return w
+        pts = [s / g] if 0 < s / g < 1 else None
+        val = integrate.quad(f, 0.0, 1.0, points=pts, epsabs=0, epsrel=1e-13, limit=200)[0]
+        return val * g**n * np.exp(-0.5 * g * g)
+
+    return integrate.quad(inner, 0.0, np.inf, epsabs=0, epsrel=1e-12, limit=400,
+                          points=None)[0] if s == 0 else (
+        integrate.quad(inner, 0.0, s, epsabs=0, epsrel=1e-12, limit=200)[0]
+        + integrate.quad(inner, s, np.inf, epsabs=0, epsrel=1e-12, limit=400)[0])
+
+
+@pytest.mark.parametrize("e1,e2", [(0.8, 0.99), (0.99, 0.8), (1.0, 0.7), (0.5, 0.95)])
+@pytest.mark.parametrize("T", [0.02, 0.25, 3.0])
+def test_omega_closed_forms_match_quadrature(e1, e2, T):
+    for kind, n, closed in [(1, 5, th.omega_5_1), (1, 7, th.omega_7_1), (2, 7, th.omega_7_2)]:
+        q = _quad_omega(kind, n, e1, e2, T)
+        c = float(closed(e1, e2, T))
+        assert c == pytest.approx(q, rel=1e-8), (kind, n, e1, e2, T)
+
+
+def test_misprinted_omega2_integrand_is_not_the_closed_form():
+    """NOTES.md item 1: with sin²θ cos²θ the quadrature is off by ~60%; the closed form is cos³."""
+    e = 0.9
+    cos2 = integrate.dblquad(lambda c, g: (1 + e) ** 2 * (1 - c * c) * c**2 * g**7
+                             * np.exp(-g * g / 2), 0, np.inf, 0, 1)[0]
+    closed = float(th.omega_7_2(e, e, 1.0))
+    assert abs(cos2 / closed - 1) > 0.3
+
+
+def test_constant_e_rates_are_the_known_ones():
+    """ζ = (4/3)√π n (1−e²)√T (Haff), ν = ν0 (1+e)(3−e)/4 with ν0 = (16/5) n √(πT)."""
+    T = np.geomspace(1e-3, 1e3, 13)
+    n = th.number_density(0.01)
+    for e in (0.3, 0.8, 0.99):
+        assert np.allclose(th.zeta(e, e, T), 4 / 3 * np.sqrt(np.pi) * n * (1 - e * e) * np.sqrt(T),
+                           rtol=1e-14)
+        nu0 = 16 / 5 * n * np.sqrt(np.pi * T)
+        assert np.allclose(th.nu(e, e, T), nu0 * (1 + e) * (3 - e) / 4, rtol=1e-14)
+
+
+@pytest.mark.parametrize("e", [0.2, 0.5, 0.8, 0.95, 0.99, 1 - 1e-6])
+@pytest.mark.parametrize("phi", [0.01, 0.1])
+def test_constant_e_steady_state_is_bagnold(e, phi):
+    T = np.geomspace(1e-8, 1e8, 33)
+    st = th.steady_state(e, e, T, phi)
+    b = th.bagnold(e, st.gamma_dot, phi)
+    np.testing.assert_allclose(b.T, T, rtol=1e-12)
+    np.testing.assert_allclose(b.dT, st.dT, rtol=1e-12)
+    np.testing.assert_allclose(b.eta, st.eta, rtol=1e-12)
+
+
+@pytest.mark.parametrize("e1,e2", [(0.8, 0.99), (0.99, 0.8), (0.6, 0.95), (1.0, 0.8), (0.7, 1.0)])
+def test_step_law_approaches_e1_law_cold_and_e2_law_hot(e1, e2):
+    cold = th.steady_state(e1, e2, np.array([1e-4, 1e-6, 1e-8]))
+    if e1 < 1:
+        b = th.bagnold(e1, cold.gamma_dot)
+        np.testing.assert_allclose(cold.T / b.T, 1.0, rtol=1e-9)
+        np.testing.assert_allclose(cold.eta / b.eta, 1.0, rtol=1e-9)
+    hot = th.steady_state(e1, e2, np.array([1e4, 1e6, 1e8]))
+    if e2 < 1:
+        b = th.bagnold(e2, hot.gamma_dot)
+        # corrections are O(x²) = O(1/(16 T²)) relative
+        np.testing.assert_allclose(hot.T / b.T, 1.0, rtol=1e-7)
+        np.testing.assert_allclose(hot.eta / b.eta, 1.0, rtol=1e-7)
+
+
+@pytest.mark.parametrize("e1,e2", [(1 - 1e-12, 1 - 1e-12), (1 - 1e-12, 0.8), (0.8, 1 - 1e-12),
+                                   (1.0, 0.8), (0.8, 1.0), (0.5, 0.5)])
+def test_extremes_finite_and_no_warnings(e1, e2):
+    T = np.geomspace(1e-8, 1e8, 161)
+    with np.errstate(over="raise", invalid="raise", divide="raise"):  # underflow to 0 is exact here
+        st = th.steady_state(e1, e2, T)
+        s = th.dlog_gamma_dot_dlog_T(e1, e2, T)
+    for name in ("gamma_dot", "dT", "P_xy", "eta", "zeta", "nu"):
+        a = getattr(st, name)
+        assert np.all(np.isfinite(a)), name
+    assert np.all(st.P_xy <= 0) and np.all(st.eta > 0) and np.all(st.gamma_dot >= 0)
+    assert np.all(np.isfinite(s))
+
+
+def test_nearly_elastic_constant_e_keeps_full_precision():
+    """e = 1 − 1e-12: ζ ∝ (1 − e²) ≈ 2e-12 must not lose digits to cancellation."""
+    e = 1 - 1e-12
+    T = np.array([1e-6, 1.0, 1e6])
+    z = th.zeta(e, e, T)
+    exact = 4 / 3 * np.sqrt(np.pi) * th.number_density(0.01) * (1 - e) * (1 + e) * np.sqrt(T)
+    np.testing.assert_allclose(z, exact, rtol=1e-13)
+    # step law with e2 → 1: the hot limit tends to the e2 = 1 − 1e-12 cooling rate, not to garbage
+    z = th.zeta(0.8, e, np.array([1e8]))
+    exact = 4 / 3 * np.sqrt(np.pi) * th.number_density(0.01) * np.sqrt(1e8)
+    x = 1 / 4e8
+    expected = exact * ((1 - 0.64) * x * x / 2 + (1 - e) * (1 + e))  # P(2,x) ≈ x²/2
+    assert float(z[0]) == pytest.approx(float(expected), rel=1e-6)
+
+
+def test_e1_one_cold_limit_has_vanishing_shear_rate():
+    """e1 = 1, e2 < 1: cold gas collides elastically, so γ̇ → 0 faster than any power of T."""
+    st = th.steady_state(1.0, 0.8, np.array([1e-3, 1e-2]))
+    assert st.gamma_dot[0] < 1e-40 and st.gamma_dot[1] > 0
+
+
+def test_derivative_matches_finite_difference():
+    T = np.geomspace(1e-3, 1e2, 50)
+    for e1, e2 in [(0.8, 0.99), (0.99, 0.8), (0.5, 0.9)]:
+        h = 1e-6
+        lg = lambda t: np.log(th.steady_state(e1, e2, t).gamma_dot)  # noqa: E731
+        fd = (lg(T * np.exp(h)) - lg(T * np.exp(-h))) / (2 * h)
+        np.testing.assert_allclose(th.dlog_gamma_dot_dlog_T(e1, e2, T), fd, atol=1e-7)
+
+
+def test_fraction_above_and_collision_frequency():
+    assert float(th.fraction_above(0.25)) == pytest.approx(np.exp(-1.0), rel=1e-15)
+    n = th.number_density(0.01)
+    assert float(th.collision_frequency(1.0, 0.01)) == pytest.approx(4 * n * np.sqrt(np.pi))
+    assert th.chi_carnahan_starling(0.01) == pytest.approx(0.995 / 0.99**3, rel=1e-14)
+
+
+def test_gamma_dot_scales_with_density_eta_does_not():
+    T = np.geomspace(1e-2, 10, 7)
+    a = th.steady_state(0.8, 0.99, T, phi=0.01)
+    b = th.steady_state(0.8, 0.99, T, phi=0.05)
+    np.testing.assert_allclose(b.gamma_dot / a.gamma_dot, 5.0, rtol=1e-13)
+    np.testing.assert_allclose(b.eta, a.eta, rtol=1e-13)
+
+
+def test_temperatures_at_inverts_the_flow_curve():
+    from granshear.sshape import bistable_window
+
+    lo, hi = bistable_window(0.8, 0.99)
+    for g in (0.3 * lo, lo * 1.001, 0.5 * (lo + hi), hi * 0.999, 3 * hi):
+        Ts = th.temperatures_at(0.8, 0.99, g)
+        inside = lo < g < hi
+        assert len(Ts) == (3 if inside else 1)
+        np.testing.assert_allclose(th.steady_state(0.8, 0.99, Ts).gamma_dot, g, rtol=1e-12)
+
+
+@pytest.mark.parametrize("kwargs,needle", [
+    (dict(e1=1.0, e2=1.0, T=1.0), "elastic"),
+    (dict(e1=0.0, e2=0.8, T=1.0), "e1 must be in (0, 1]"),
+    (dict(e1=0.8, e2=1.2, T=1.0), "e2 must be in (0, 1]"),
+    (dict(e1=-0.1, e2=0.8, T=1.0), "e1"),
+    (dict(e1=float("nan"), e2=0.8, T=1.0), "e1"),
+    (dict(e1=0.8, e2=0.9, T=0.0), "T must be finite and > 0"),
+    (dict(e1=0.8, e2=0.9, T=[1.0, -1.0]), "T must be finite and > 0"),
+    (dict(e1=0.8, e2=0.9, T=1.0, phi=0.0), "phi"),
+    (dict(e1=0.8, e2=0.9, T=1.0, phi=-0.01), "phi"),
+    (dict(e1=0.8, e2=0.9, T=1.0, v_c=0.0), "v_c"),
+    (dict(e1=0.8, e2=0.9, T=1.0, v_c=-1.0), "v_c"),
+])
+def test_bad_input_is_rejected_with_a_clear_message(kwargs, needle):
+    with pytest.raises(ValueError, match=None) as ei:
+        th.steady_state(**kwargs)
+    assert needle in str(ei.value)
+
+
+def test_v_c_is_the_unit_of_temperature():
+    """T*/v_c²: the steady state at (T, v_c) equals that at (T/v_c², 1) with γ̇ scaled by v_c."""
+    T = np.geomspace(1e-2, 1e2, 9)
+    a = th.steady_state(0.8, 0.99, T, v_c=2.0)
+    b = th.steady_state(0.8, 0.99, T / 4.0)
+    np.testing.assert_allclose(a.gamma_dot, 2.0 * b.gamma_dot, rtol=1e-13)
+    np.testing.assert_allclose(a.eta, 2.0 * b.eta, rtol=1e-13)

@@ -59,12 +59,12 @@ def blocking_sem(x) -> tuple[float, bool]:
         x = 0.5 * (x[: 2 * (n // 2) : 2] + x[1 : 2 * (n // 2) : 2])
     if not sems:
         raise ValueError("blocking_sem needs at least 16 samples")
-    for k in range(len(sems) - 1):
-        # plateau: the next level agrees with this one within this one's own uncertainty
-        if abs(sems[k + 1] - sems[k]) < errs[k] and all(
-            sems[j] <= sems[k] + errs[k] for j in range(k + 1, len(sems))
-        ):
-            return float(sems[k]), True
+    # plateau: the first level whose next two levels agree with it within their own uncertainty
+    # (the estimate at level j has a relative error of 1/sqrt(2(n_j - 1)))
+    for k in range(len(sems) - 2):
+        if all(abs(sems[j] - sems[k]) < 2.0 * errs[j] for j in (k + 1, k + 2)) \
+                and sems[k + 1] > 0.0:
+            return float(max(sems[k], sems[k + 1])), True
     return float(max(sems)), False
 
 

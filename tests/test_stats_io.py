@@ -1,0 +1,85 @@
+"""Block averages, steady-state detection, atomic writes and provenance."""
+import json
+import os
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from granshear import io, stats
+
+
+def _ar1(n, rho, rng):
+    x = np.empty(n)
+    x[0] = rng.standard_normal()
+    for i in range(1, n):
+        x[i] = rho * x[i - 1] + np.sqrt(1 - rho * rho) * rng.standard_normal()
+    return x
+
+
+def test_block_sem_of_white_noise():
+    rng = np.random.default_rng(1)
+    sems = [stats.block_average(rng.standard_normal(4000), 20).sem for _ in range(200)]
+    assert np.mean(sems) == pytest.approx(1 / np.sqrt(4000), rel=0.05)
+
+
+def test_blocking_recovers_correlated_error():
+    """AR(1) with ρ = 0.9: the true SEM is √((1+ρ)/(1−ρ)/n); naive SEM underestimates it 4.4×."""
+    rng = np.random.default_rng(2)
+    n, rho = 2**15, 0.9
+    true = np.sqrt((1 + rho) / (1 - rho) / n)
+    est = [stats.blocking_sem(_ar1(n, rho, rng)) for _ in range(20)]
+    vals = np.array([e[0] for e in est])
+    assert np.mean(vals) == pytest.approx(true, rel=0.15)
+    assert all(conv for _, conv in est)
+
+
+def test_detect_transient_finds_relaxation():
+    rng = np.random.default_rng(3)
+    t = np.arange(3000)
+    x = 5 * np.exp(-t / 150) + 0.1 * rng.standard_normal(t.size)
+    start, steady = stats.detect_transient(x)
+    assert steady
+    assert 300 < start < 1500
+
+
+def test_detect_transient_flags_drift():
+    x = np.linspace(0, 1, 2000) + 0.01 * np.random.default_rng(4).standard_normal(2000)
+    start, steady = stats.detect_transient(x)
+    assert not steady
+
+
+def test_drift_z():
+    rng = np.random.default_rng(5)
+    assert stats.drift_z(rng.standard_normal(4000)) < 4
+    assert stats.drift_z(np.linspace(0, 1, 4000) + 0.01 * rng.standard_normal(4000)) > 3  # the documented threshold
+
+
+def test_atomic_write_leaves_nothing_on_failure(tmp_path):
+    target = tmp_path / "out" / "table.csv"
+    with pytest.raises(RuntimeError):
+        with io.atomic_path(target) as tmp:
+            tmp.write_text("half")
+            raise RuntimeError("killed")
+    assert not target.exists()
+    assert list(target.parent.iterdir()) == []
+
+
+def test_write_table_with_provenance(tmp_path):
+    target = tmp_path / "t.csv"
+    df = pd.DataFrame({"a": [1.0, 2.0 / 3.0]})
+    io.write_table(target, df, io.provenance({"e1": 0.8}, seed=7))
+    back = pd.read_csv(target)
+    assert back["a"].iloc[1] == 2.0 / 3.0  # full precision round trip
+    meta = json.loads((tmp_path / "t.csv.meta.json").read_text())
+    assert meta["params"] == {"e1": 0.8} and meta["seed"] == 7
+    assert meta["versions"]["numpy"] == np.__version__
+    assert "commit" in meta["git"]
+    assert [p.name for p in tmp_path.iterdir() if ".part-" in p.name] == []
+
+
+def test_atomic_path_keeps_suffix_for_format_inference(tmp_path):
+    with io.atomic_path(tmp_path / "fig.pdf") as tmp:
+        assert tmp.suffix == ".pdf" and os.path.dirname(tmp) == str(tmp_path)
+        tmp.write_bytes(b"%PDF")
+    assert (tmp_path / "fig.pdf").read_bytes() == b"%PDF"

@@ -190,3 +190,14 @@ def test_v_c_is_the_unit_of_temperature():
     b = th.steady_state(0.8, 0.99, T / 4.0)
     np.testing.assert_allclose(a.gamma_dot, 2.0 * b.gamma_dot, rtol=1e-13)
     np.testing.assert_allclose(a.eta, 2.0 * b.eta, rtol=1e-13)
+
+
+def test_chi_rescales_rates():
+    T = np.geomspace(1e-2, 10, 7)
+    a = th.steady_state(0.8, 0.99, T)
+    b = th.steady_state(0.8, 0.99, T, chi=1.1)
+    np.testing.assert_allclose(b.gamma_dot, 1.1 * a.gamma_dot, rtol=1e-14)
+    np.testing.assert_allclose(b.eta, a.eta / 1.1, rtol=1e-14)
+    np.testing.assert_allclose(b.dT, a.dT, rtol=1e-14)
+    with pytest.raises(ValueError, match="chi"):
+        th.steady_state(0.8, 0.99, T, chi=0.9)

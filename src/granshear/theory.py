@@ -124,17 +124,24 @@ def _omega_derivatives(e1, e2, x):
 
 
 # ----------------------------------------------------------------------------- rates
-def zeta(e1, e2, T, phi=0.01, v_c=1.0):
-    """Cooling rate ζ* = (√(2π)/3) n √(2T) Ω_5^(1)."""
+def check_chi(chi) -> float:
+    chi = check_positive("chi", chi)
+    if chi < 1.0:
+        raise ValueError(f"chi (pair correlation at contact) must be >= 1, got {chi}")
+    return chi
+
+
+def zeta(e1, e2, T, phi=0.01, v_c=1.0, chi=1.0):
+    """Cooling rate ζ* = χ (√(2π)/3) n √(2T) Ω_5^(1) (χ = 1: the paper's dilute Boltzmann gas)."""
     T = check_T(T)
-    return A_ZETA * number_density(phi) * np.sqrt(T) * omega_5_1(e1, e2, T, v_c)
+    return check_chi(chi) * A_ZETA * number_density(phi) * np.sqrt(T) * omega_5_1(e1, e2, T, v_c)
 
 
-def nu(e1, e2, T, phi=0.01, v_c=1.0):
-    """Grad's effective collision frequency ν* = (√(2π)/15) n √(2T) (Ω_7^(1) + 3/2 Ω_7^(2))."""
+def nu(e1, e2, T, phi=0.01, v_c=1.0, chi=1.0):
+    """Grad's effective collision frequency ν* = χ (√(2π)/15) n √(2T) (Ω_7^(1) + 3/2 Ω_7^(2))."""
     T = check_T(T)
     w = omega_7_1(e1, e2, T, v_c) + 1.5 * omega_7_2(e1, e2, T, v_c)
-    return A_NU * number_density(phi) * np.sqrt(T) * w
+    return check_chi(chi) * A_NU * number_density(phi) * np.sqrt(T) * w
 
 
 def fraction_above(T, v_c=1.0):
@@ -189,17 +196,22 @@ class SteadyState:
         })
 
 
-def steady_state(e1, e2, T, phi=0.01, v_c=1.0) -> SteadyState:
+def steady_state(e1, e2, T, phi=0.01, v_c=1.0, chi=1.0) -> SteadyState:
     """Grad's steady state at temperatures ``T`` for the step law (e1, e2) at volume fraction φ.
 
     Returns γ̇*, ΔT*, P_xy*, η* (and ζ*, ν*, the fraction of collisions above v_c) as arrays of
     the shape of ``T``.
+
+    ``chi`` > 1 scales every collision rate by the pair correlation at contact χ(φ) (Enskog's
+    collision-rate correction, e.g. :func:`chi_carnahan_starling`); it keeps the kinetic stress only
+    (no collisional transfer), so it is the leading finite-density correction for a dilute MD, not
+    Enskog theory. With χ: γ̇ → χ γ̇ and η → η/χ at fixed T. The paper is χ = 1.
     """
     e1, e2 = check_pair(e1, e2)
     T = check_T(T)
     v_c = check_positive("v_c", v_c)
-    z = zeta(e1, e2, T, phi, v_c)
-    w = nu(e1, e2, T, phi, v_c)
+    z = zeta(e1, e2, T, phi, v_c, chi)
+    w = nu(e1, e2, T, phi, v_c, chi)
     n = number_density(phi)
     diff = w - z
     if np.any(diff <= 0):  # cannot happen for 0 < e <= 1; a guard against silent NaN

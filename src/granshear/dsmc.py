@@ -539,6 +539,8 @@ class DSMCTrace:
     n_collisions: int
     n_steps: int
     wall_seconds: float
+    V_final: np.ndarray = None   # (N, 3) peculiar velocities at the end
+    M4_0: float = math.nan       # <V^4> at t = 0
     params: dict = field(default_factory=dict)
 
     @property
@@ -595,6 +597,7 @@ def simulate(e1, e2, gamma_dot, *, n_particles, collisions_per_particle, phi=0.0
     T_drawn = float(np.mean(np.sum(V * V, axis=1)) / 3.0)
     V *= math.sqrt(T_init / T_drawn)
     P0 = n * (V.T @ V) / n_particles
+    M4_0 = float(np.mean(np.sum(V * V, axis=1) ** 2))
     tl = np.zeros(n_particles)
     out = np.zeros((N_COLS, cap))
     fst = np.zeros(8)
@@ -628,7 +631,7 @@ def simulate(e1, e2, gamma_dot, *, n_particles, collisions_per_particle, phi=0.0
                      n_cand=o[C_NCAND].copy(), M4=o[C_M4].copy(), T_dt=o[C_TDT].copy(),
                      n_particles=n_particles, n=n, T0=float(np.trace(P0) / (3 * n)), P0=P0,
                      n_collisions=int(ist[0]), n_steps=int(ist[1]), wall_seconds=wall,
-                     params=params)
+                     V_final=V, M4_0=M4_0, params=params)
 
 
 # ============================================================================ analysis
@@ -852,9 +855,10 @@ class CoolingResult:
     T_mid: np.ndarray        # mean T of that interval (∫T dt / Δt)
     fraction_above: np.ndarray
     collision_frequency: np.ndarray
-    momentum: np.ndarray     # |Σ V| / (N √T0) at the end (rounding only)
+    momentum: np.ndarray     # Σ V / (N √T0) at the end (zero but for rounding)
     n_collisions: int
     wall_seconds: float
+    V_final: np.ndarray = None
     params: dict = field(default_factory=dict)
 
     def haff(self, zeta0=None):
@@ -875,15 +879,16 @@ def run_cooling(e1, e2, *, n_particles, collisions_per_particle, T0=1.0, phi=0.0
                   init_P=init_P, progress_desc=f"dsmc-hcs e=({e1:g},{e2:g}) N={n_particles}")
     T = np.concatenate([[tr.T0], tr.T])
     t = np.concatenate([[0.0], tr.t])
-    M4_0 = np.nan
+    a2_0 = tr.M4_0 / (15.0 * tr.T0**2) - 1.0
     with np.errstate(invalid="ignore", divide="ignore"):
         fa = np.where(tr.n_coll > 0, tr.n_above / np.maximum(tr.n_coll, 1), np.nan)
     return CoolingResult(e1=float(e1), e2=float(e2), n_particles=tr.n_particles, seed=int(seed),
-                         T0=tr.T0, t=t, T=T, a2=np.concatenate([[M4_0], tr.a2]),
+                         T0=tr.T0, t=t, T=T, a2=np.concatenate([[a2_0], tr.a2]),
                          zeta=tr.zeta_series, T_mid=tr.T_dt / tr.dt, fraction_above=fa,
                          collision_frequency=tr.collision_frequency_series,
-                         momentum=np.array(np.nan), n_collisions=tr.n_collisions,
-                         wall_seconds=tr.wall_seconds, params=tr.params)
+                         momentum=tr.V_final.sum(axis=0) / (tr.n_particles * math.sqrt(tr.T0)),
+                         n_collisions=tr.n_collisions, wall_seconds=tr.wall_seconds,
+                         V_final=tr.V_final, params=tr.params)
 
 
 # ============================================================================ Δt extrapolation

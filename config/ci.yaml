@@ -1,0 +1,53 @@
+# granshear CI configuration: the same rules as config/config.yaml on reduced grids and tiny
+# simulations (seconds each). Use with: snakemake -j2 --configfile config/ci.yaml
+# (--configfile is merged over config/config.yaml; every key the figures use is set here.)
+
+phi: 0.01
+simulate: true
+
+theory:
+  T_min: 1.0e-3
+  T_max: 1.0e+2
+  n_T: 150
+
+fig1:
+  sets:
+    - {e1: 0.99, e2: 0.80}
+    - {e1: 0.80, e2: 0.95}
+
+fig2: {e1: 0.80, e2: 0.99}
+
+fig3:
+  e2: 0.99
+  e1: [0.5, 0.7, 0.85, 0.95]
+  fold_line_e1: {start: 0.50, stop: 0.90, num: 21}
+
+fig4:
+  e1: {start: 0.50, stop: 0.98, num: 5}
+  e2: {start: 0.90, stop: 0.995, num: 8}
+  boundary_e1: {start: 0.50, stop: 0.95, num: 4}
+
+md:
+  fig1:
+    engine: edmd
+    n_particles: 108
+    collisions_per_particle: 20
+    seeds: [0]
+    runtime_min: 5
+    mem_mb: 500
+    sets:
+      - {e1: 0.99, e2: 0.80, branches: [unique], gamma_dot: [0.01]}
+      - {e1: 0.80, e2: 0.95, branches: [unique], gamma_dot: [0.02]}
+  fig2:
+    engine: edmd
+    n_particles: 108
+    collisions_per_particle: 20
+    seeds: [0]
+    runtime_min: 5
+    mem_mb: 500
+    sets:
+      - {e1: 0.80, e2: 0.99, branches: [lower, upper], gamma_dot: [0.0143]}
+      - {e1: 0.80, e2: 0.99, branches: [unique], gamma_dot: [0.005]}
+  warmup:
+    n_particles: 64
+    collisions_per_particle: 2

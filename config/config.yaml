@@ -1,0 +1,79 @@
+# granshear: the parameter sets of the paper's four figures (default target of `snakemake -j2`).
+#
+# Reduced units m = d = v_c = 1 everywhere (src/granshear/__init__.py):
+#   T* = T/(m v_c^2), gamma_dot* = gamma_dot d/v_c, eta* = eta d^2/(m v_c).
+# Allowed values and defaults: config/schema.yaml (a bad value stops the run at once and names the
+# key). To extend a figure, edit its lists below and rerun: only the new or changed jobs run.
+#
+# A grid is a list of numbers or {start, stop, num, spacing: linear|log} (both ends included).
+
+phi: 0.01                 # volume fraction (the paper's dilute gas)
+simulate: true            # false: theory curves only, no simulation job is scheduled
+
+theory:                   # flow curves gamma_dot*(T*), eta*(T*), ... on a log grid of T*
+  T_min: 1.0e-3
+  T_max: 1.0e+2
+  n_T: 400
+
+fig1:                     # rows T*, dT*, eta* vs gamma_dot*; one column per set
+  sets:
+    - {e1: 0.99, e2: 0.80}   # (a) e1 > e2: smooth crossover between two Bagnold laws
+    - {e1: 0.80, e2: 0.95}   # (b) e1 < e2, below the S-shape boundary
+
+fig2: {e1: 0.80, e2: 0.99}  # the S-shaped eta*(gamma_dot*)
+
+fig3:                     # eta*(gamma_dot*, e1) at fixed e2, and the fold line
+  e2: 0.99
+  e1: {start: 0.50, stop: 0.98, num: 17}          # 17 curves, step 0.03
+  fold_line_e1: {start: 0.50, stop: 0.90, num: 201}  # finer, for the line of folds (ends at the cusp, e1 ~ 0.893)
+
+fig4:                     # phase diagram in (e1, e2)
+  # The S-region is a strip e2 > e2_c(e1) with e2_c between ~0.92 (e1 -> 0) and 1 (e1 -> 1),
+  # so the e2 axis is zoomed to [0.9, 1).
+  e1: {start: 0.50, stop: 0.99, num: 50}          # classification grid (one job per e1 row)
+  e2: {start: 0.90, stop: 0.9975, num: 40}
+  boundary_e1: {start: 0.50, stop: 0.99, num: 50} # root-found boundary e2_c(e1) (one job per e1)
+
+# Simulations overlaid on Figs. 1 and 2. One job per (engine, e1, e2, gamma_dot*, branch, seed).
+# branches: 'unique' starts from Grad's single steady state; 'lower'/'upper' start from the lowest /
+# highest theoretical root (outside the window: from the e1 / e2 Bagnold temperature) to look for
+# hysteresis. Sizes are provisional (to be set from the measured engine speed: the whole default
+# run must stay < 30 min on 2 cores).
+md:
+  fig1:
+    engine: edmd
+    n_particles: 1000
+    collisions_per_particle: 200
+    seeds: [0]
+    runtime_min: 30
+    mem_mb: 1000
+    sets:
+      - e1: 0.99
+        e2: 0.80
+        branches: [unique]
+        gamma_dot: [0.001, 0.003, 0.01, 0.03, 0.1]
+      - e1: 0.80
+        e2: 0.95
+        branches: [unique]
+        gamma_dot: [0.003, 0.01, 0.02, 0.05, 0.1]
+  fig2:
+    engine: edmd
+    n_particles: 1000
+    collisions_per_particle: 400
+    seeds: [0]
+    runtime_min: 60
+    mem_mb: 1000
+    sets:
+      # Grad's bistable window for (0.80, 0.99) is 0.0137 < gamma_dot* < 0.0148 (~8% wide);
+      # MD's may be shifted by a few %, so both starts span about +-25% around it.
+      - e1: 0.80
+        e2: 0.99
+        branches: [lower, upper]
+        gamma_dot: [0.0105, 0.012, 0.013, 0.0138, 0.0143, 0.0147, 0.0155, 0.0165, 0.0185]
+      - e1: 0.80
+        e2: 0.99
+        branches: [unique]
+        gamma_dot: [0.004, 0.008, 0.03, 0.06]
+  warmup:                 # compiles each engine's numba kernels once, before the real runs
+    n_particles: 64
+    collisions_per_particle: 2

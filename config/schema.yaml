@@ -1,0 +1,215 @@
+$schema: "https://json-schema.org/draft/2020-12/schema"
+title: granshear workflow configuration
+description: >
+  Parameters of the four figures of the paper and of the simulations overlaid on Figs. 1-2.
+  All quantities reduced with m = d = v_c = 1 (see src/granshear/__init__.py).
+  Every "description" below is printed as the allowed range when a value is rejected.
+type: object
+additionalProperties: false
+required: [phi, fig1, fig2, fig3, fig4]
+
+$defs:
+  restitution:
+    type: number
+    exclusiveMinimum: 0
+    maximum: 1
+    description: "a restitution coefficient: a number with 0 < e <= 1"
+  restitution_inelastic:
+    type: number
+    exclusiveMinimum: 0
+    exclusiveMaximum: 1
+    description: "a restitution coefficient of a dissipative law: a number with 0 < e < 1"
+  positive:
+    type: number
+    exclusiveMinimum: 0
+    description: "a number > 0"
+  grid:
+    description: >-
+      a grid: a non-empty list of numbers, or a mapping {start, stop, num (>= 1), spacing: linear|log}
+      with both ends included
+    anyOf:
+      - type: array
+        minItems: 1
+        items: {type: number}
+      - type: object
+        additionalProperties: false
+        required: [start, stop, num]
+        properties:
+          start: {type: number}
+          stop: {type: number}
+          num: {type: integer, minimum: 1, description: "an integer >= 1"}
+          spacing: {enum: [linear, log], default: linear, description: "'linear' or 'log'"}
+  e_grid:
+    description: >-
+      a grid of restitution coefficients (each 0 < e <= 1): a list of numbers, or
+      {start, stop, num (>= 1), spacing: linear|log}
+    anyOf:
+      - type: array
+        minItems: 1
+        items: {$ref: "#/$defs/restitution"}
+      - type: object
+        additionalProperties: false
+        required: [start, stop, num]
+        properties:
+          start: {$ref: "#/$defs/restitution"}
+          stop: {$ref: "#/$defs/restitution"}
+          num: {type: integer, minimum: 1, description: "an integer >= 1"}
+          spacing: {enum: [linear, log], default: linear, description: "'linear' or 'log'"}
+  e_set:
+    type: object
+    additionalProperties: false
+    required: [e1, e2]
+    description: "a restitution law {e1, e2}: e = e1 below v_c, e2 above, each 0 < e <= 1, not both 1"
+    properties:
+      e1: {$ref: "#/$defs/restitution"}
+      e2: {$ref: "#/$defs/restitution"}
+    not:
+      properties: {e1: {const: 1}, e2: {const: 1}}
+  md_set:
+    type: object
+    additionalProperties: false
+    required: [e1, e2, gamma_dot]
+    description: "a simulated set {e1, e2, gamma_dot: [...], branches: [lower|upper|unique ...]}"
+    properties:
+      e1: {$ref: "#/$defs/restitution"}
+      e2: {$ref: "#/$defs/restitution"}
+      gamma_dot:
+        type: array
+        description: "a list of shear rates gamma_dot* = gamma_dot d / v_c, each > 0 (may be empty)"
+        items: {$ref: "#/$defs/positive"}
+      branches:
+        type: array
+        minItems: 1
+        uniqueItems: true
+        default: [unique]
+        description: >-
+          a non-empty list of start states among 'lower', 'upper' (lowest / highest root of Grad's
+          theory: two runs per point, for hysteresis) and 'unique' (one run from the single root)
+        items: {enum: [lower, upper, unique], description: "one of 'lower', 'upper', 'unique'"}
+  md_figure:
+    type: object
+    additionalProperties: false
+    required: [sets]
+    properties:
+      engine:
+        enum: [edmd, dsmc]
+        default: edmd
+        description: "'edmd' (event-driven MD) or 'dsmc' (direct simulation Monte Carlo)"
+      n_particles:
+        type: integer
+        minimum: 2
+        default: 1000
+        description: "an integer >= 2"
+      collisions_per_particle:
+        type: number
+        exclusiveMinimum: 0
+        default: 200
+        description: "a number > 0 (total collisions per particle of one run, transient included)"
+      seeds:
+        type: array
+        minItems: 1
+        uniqueItems: true
+        default: [0]
+        description: "a non-empty list of distinct integers >= 0"
+        items: {type: integer, minimum: 0, description: "an integer >= 0"}
+      runtime_min:
+        type: number
+        exclusiveMinimum: 0
+        default: 60
+        description: "a number > 0: wall-time request of one run in minutes (cluster schedulers)"
+      mem_mb:
+        type: integer
+        minimum: 100
+        default: 1000
+        description: "an integer >= 100: memory request of one run in MB"
+      sets:
+        type: array
+        description: "a list of simulated sets (may be empty: no simulation symbols)"
+        items: {$ref: "#/$defs/md_set"}
+
+properties:
+  phi:
+    type: number
+    exclusiveMinimum: 0
+    maximum: 0.3
+    default: 0.01
+    description: "the volume fraction phi: a number with 0 < phi <= 0.3 (the theory is dilute)"
+  simulate:
+    type: boolean
+    default: true
+    description: "true or false: false draws theory only and schedules no simulation"
+  numba_cache_dir:
+    type: string
+    default: .numba_cache
+    description: "a directory (relative to the working directory) shared by all jobs' numba JIT cache"
+  theory:
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      T_min:
+        type: number
+        exclusiveMinimum: 0
+        default: 1.0e-3
+        description: "the lowest temperature T* of the flow curves: a number > 0 (and < T_max)"
+      T_max:
+        type: number
+        exclusiveMinimum: 0
+        default: 1.0e+2
+        description: "the highest temperature T* of the flow curves: a number > 0 (and > T_min)"
+      n_T:
+        type: integer
+        minimum: 10
+        maximum: 100000
+        default: 400
+        description: "the number of temperatures of a flow curve: an integer in [10, 100000]"
+  fig1:
+    type: object
+    additionalProperties: false
+    required: [sets]
+    properties:
+      sets:
+        type: array
+        minItems: 1
+        maxItems: 4
+        description: "1 to 4 restitution laws {e1, e2}, one column of panels each"
+        items: {$ref: "#/$defs/e_set"}
+  fig2:
+    allOf: [{$ref: "#/$defs/e_set"}]
+    description: "the restitution law {e1, e2} of the S-shaped flow curve"
+  fig3:
+    type: object
+    additionalProperties: false
+    required: [e2, e1]
+    properties:
+      e2: {$ref: "#/$defs/restitution"}
+      e1: {$ref: "#/$defs/e_grid"}
+      fold_line_e1: {$ref: "#/$defs/e_grid"}
+  fig4:
+    type: object
+    additionalProperties: false
+    required: [e1, e2, boundary_e1]
+    properties:
+      e1: {$ref: "#/$defs/e_grid"}
+      e2: {$ref: "#/$defs/e_grid"}
+      boundary_e1: {$ref: "#/$defs/e_grid"}
+  md:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: "simulations overlaid on the figures: keys fig1, fig2"
+    properties:
+      fig1: {$ref: "#/$defs/md_figure"}
+      fig2: {$ref: "#/$defs/md_figure"}
+      warmup:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: "the tiny run that compiles each engine's numba kernels once, before the real runs"
+        properties:
+          n_particles: {type: integer, minimum: 2, default: 64, description: "an integer >= 2"}
+          collisions_per_particle:
+            type: number
+            exclusiveMinimum: 0
+            default: 2
+            description: "a number > 0"

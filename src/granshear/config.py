@@ -1,0 +1,260 @@
+"""Workflow configuration: validation with readable messages, grids, job lists, MD start states.
+
+The Snakemake workflow (``workflow/Snakefile``) reads ``config/config.yaml`` (or a file given with
+``--configfile``), checks it with :func:`check_config` against ``config/schema.yaml`` and then
+builds its job lists with the helpers here, so the same code is testable without Snakemake.
+
+Conventions
+-----------
+* Every number that becomes part of a file name goes through :func:`fmt` (10 significant digits,
+  no trailing zeros: ``0.8``, ``0.0137``, ``1e-05``), and every rule reads its numbers back from the
+  wildcards with ``float``, so the job that runs is exactly the job that is named.
+* A *grid* in the config is either an explicit list of numbers or
+  ``{start, stop, num, spacing: linear|log}`` (both ends included); see :func:`grid`.
+* A simulation *branch* is ``lower``, ``upper`` or ``unique``: which theoretical steady state the
+  run starts from (:func:`start_temperature`).
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+BRANCHES = ("lower", "upper", "unique")
+ENGINES = ("edmd", "dsmc")
+MD_FIGURES = ("fig1", "fig2")
+
+
+class ConfigError(ValueError):
+    """A config value is outside what the schema allows; the message names key and allowed range."""
+
+
+# --------------------------------------------------------------------------------------------
+# validation
+# --------------------------------------------------------------------------------------------
+def _key(path) -> str:
+    out = ""
+    for p in path:
+        out += f"[{p}]" if isinstance(p, int) else (f".{p}" if out else str(p))
+    return out or "<top level>"
+
+
+def _describe(error) -> str:
+    """The 'allowed' text of the failing (sub)schema: its description, else jsonschema's message."""
+    desc = error.schema.get("description") if isinstance(error.schema, dict) else None
+    return desc or error.message
+
+
+def _messages(error) -> list[str]:
+    key = _key(error.absolute_path)
+    if error.validator in ("anyOf", "oneOf") and error.context:
+        # report the alternatives' description and the most specific reason
+        best = max(error.context, key=lambda e: len(e.absolute_path))
+        return [f"config key '{key}': {error.instance!r} is not allowed. Allowed: "
+                f"{_describe(error)} (closest reason: {_key(best.absolute_path)}: {best.message})"]
+    if error.validator == "required":
+        return [f"config key '{key}': {error.message}"]
+    if error.validator == "additionalProperties":
+        return [f"config key '{key}': {error.message} (check the spelling; allowed keys are "
+                f"{sorted(error.schema.get('properties', {}))})"]
+    return [f"config key '{key}': {error.instance!r} is not allowed. Allowed: {_describe(error)}"]
+
+
+def load_schema(schema_path) -> dict:
+    import yaml
+    with open(schema_path) as fh:
+        return yaml.safe_load(fh)
+
+
+def config_errors(config: dict, schema: dict | str | Path) -> list[str]:
+    """All schema violations of ``config``, one readable line each (key path + allowed range)."""
+    import jsonschema
+    if not isinstance(schema, dict):
+        schema = load_schema(schema)
+    validator = jsonschema.Draft202012Validator(schema)
+    errors = sorted(validator.iter_errors(config), key=lambda e: list(map(str, e.absolute_path)))
+    out = []
+    for e in errors:
+        out.extend(_messages(e))
+    out.extend(semantic_errors(config))
+    return out
+
+
+def semantic_errors(config: dict) -> list[str]:
+    """Checks a JSON schema cannot express (ordering of grid ends, T range)."""
+    out = []
+    th = config.get("theory") or {}
+    if isinstance(th.get("T_min"), (int, float)) and isinstance(th.get("T_max"), (int, float)):
+        if not th["T_min"] < th["T_max"]:
+            out.append(f"config key 'theory': T_min ({th['T_min']}) must be < T_max ({th['T_max']})")
+    return out
+
+
+BOOLEAN_KEYS = ("simulate",)
+
+
+def coerce_cli_values(config: dict) -> dict:
+    """``--config simulate=false`` arrives as the string 'false'; make such booleans booleans."""
+    for k in BOOLEAN_KEYS:
+        v = config.get(k)
+        if isinstance(v, str) and v.strip().lower() in ("true", "false", "yes", "no", "1", "0"):
+            config[k] = v.strip().lower() in ("true", "yes", "1")
+    return config
+
+
+def check_config(config: dict, schema: dict | str | Path) -> None:
+    """Raise :class:`ConfigError` listing every bad key of ``config``; return quietly if valid."""
+    errs = config_errors(config, schema)
+    if errs:
+        raise ConfigError("invalid configuration:\n  " + "\n  ".join(errs))
+
+
+# --------------------------------------------------------------------------------------------
+# grids and names
+# --------------------------------------------------------------------------------------------
+def fmt(x: float) -> str:
+    """Canonical text of a number in file names and wildcards (10 significant digits)."""
+    x = float(x)
+    if not math.isfinite(x):
+        raise ValueError(f"cannot name a file after {x!r}")
+    s = f"{x:.10g}"
+    return "0" if s == "-0" else s
+
+
+def grid(spec) -> list[float]:
+    """Expand a grid spec: a list of numbers, or ``{start, stop, num, spacing}`` (ends included).
+
+    Values are rounded to 10 significant digits (so 0.5 + 3*0.025 is 0.575, not 0.5750000000000001)
+    and returned sorted without duplicates.
+    """
+    if isinstance(spec, (int, float)):
+        values = [float(spec)]
+    elif isinstance(spec, dict):
+        num = int(spec["num"])
+        if spec.get("spacing", "linear") == "log":
+            values = np.geomspace(float(spec["start"]), float(spec["stop"]), num)
+        else:
+            values = np.linspace(float(spec["start"]), float(spec["stop"]), num)
+    else:
+        values = [float(v) for v in spec]
+    return sorted({float(fmt(v)) for v in values})
+
+
+def curve_sets(config: dict, fig: str) -> list[tuple[str, str]]:
+    """The (e1, e2) sets, as formatted strings, whose theory curves figure ``fig`` shows."""
+    if fig == "fig1":
+        return [(fmt(s["e1"]), fmt(s["e2"])) for s in config["fig1"]["sets"]]
+    if fig == "fig2":
+        return [(fmt(config["fig2"]["e1"]), fmt(config["fig2"]["e2"]))]
+    if fig == "fig3":
+        e2 = config["fig3"]["e2"]
+        return [(fmt(e1), fmt(e2)) for e1 in grid(config["fig3"]["e1"])]
+    raise KeyError(fig)
+
+
+def md_enabled(config: dict, fig: str) -> bool:
+    """Whether figure ``fig`` overlays simulations (global ``simulate`` and a non-empty point list)."""
+    if not config.get("simulate", True):
+        return False
+    md = (config.get("md") or {}).get(fig) or {}
+    return any(s.get("gamma_dot") for s in md.get("sets", []))
+
+
+def md_jobs(config: dict, fig: str) -> list[dict]:
+    """One dict per simulation of figure ``fig``: engine, e1, e2, gamma_dot, branch, seed (strings).
+
+    Duplicates (the same point listed twice) are dropped; the order is the config's.
+    """
+    if not md_enabled(config, fig):
+        return []
+    md = config["md"][fig]
+    engine = md.get("engine", "edmd")
+    jobs, seen = [], set()
+    for s in md["sets"]:
+        for gd in s.get("gamma_dot", []):
+            for branch in s.get("branches", ["unique"]):
+                for seed in md.get("seeds", [0]):
+                    job = dict(engine=engine, e1=fmt(s["e1"]), e2=fmt(s["e2"]),
+                               gamma_dot=fmt(gd), branch=branch, seed=str(int(seed)))
+                    k = tuple(job.values())
+                    if k not in seen:
+                        seen.add(k)
+                        jobs.append(job)
+    return jobs
+
+
+def md_engines(config: dict) -> list[str]:
+    """Engines named by figures that run simulations (for the JIT warm-up jobs)."""
+    return sorted({config["md"][f].get("engine", "edmd") for f in MD_FIGURES if md_enabled(config, f)})
+
+
+# --------------------------------------------------------------------------------------------
+# simulation start states
+# --------------------------------------------------------------------------------------------
+def start_temperature(e1: float, e2: float, gamma_dot: float, branch: str, phi: float = 0.01):
+    """The initial temperature T* of a simulation at ``gamma_dot`` started on ``branch``.
+
+    Returns ``(T_init, rule)`` where ``rule`` says in words how T_init was chosen (it goes into the
+    result's provenance). With Grad's roots ``T_k`` of γ̇(T) = γ̇ (:func:`granshear.theory.temperatures_at`):
+
+    * ``lower``  — the lowest root when there are three (inside the bistable window). Outside the
+      window there is one root; a run that should probe the lower branch (whose position the
+      simulation may shift by a few %) then starts from ``min(root, Bagnold T(e1))``, the
+      low-shear Bagnold state, so that both starts stay distinct around the window.
+    * ``upper``  — the highest root with three; else ``max(root, Bagnold T(e2))``.
+    * ``unique`` — the single root; with three roots the middle (unstable) one, which lets the run
+      choose its own branch (this is flagged in ``rule``).
+    """
+    from granshear import theory
+
+    if branch not in BRANCHES:
+        raise ValueError(f"branch must be one of {BRANCHES}, got {branch!r}")
+    roots = np.sort(np.atleast_1d(np.asarray(theory.temperatures_at(e1, e2, gamma_dot, phi=phi),
+                                             dtype=float)))
+    if roots.size == 0:
+        raise ValueError(f"no steady state of Grad's theory at gamma_dot*={gamma_dot} "
+                         f"for (e1, e2)=({e1}, {e2})")
+    three = roots.size >= 3
+    if branch == "unique":
+        if three:
+            return float(roots[len(roots) // 2]), "middle (unstable) root of three: run picks its branch"
+        return float(roots[0]), "unique root of Grad's theory"
+
+    def bagnold_T(e):
+        if e >= 1.0:
+            return math.nan
+        return float(np.atleast_1d(theory.bagnold(e, np.array([gamma_dot]), phi=phi).T)[0])
+
+    if branch == "lower":
+        if three:
+            return float(roots[0]), "lowest of three roots (lower branch)"
+        tb = bagnold_T(e1)
+        if math.isfinite(tb) and tb < roots[0]:
+            return tb, "one root; Bagnold T(e1) below it (continuation of the lower branch)"
+        return float(roots[0]), "one root (at or below Bagnold T(e1))"
+    if three:
+        return float(roots[-1]), "highest of three roots (upper branch)"
+    tb = bagnold_T(e2)
+    if math.isfinite(tb) and tb > roots[-1]:
+        return tb, "one root; Bagnold T(e2) above it (continuation of the upper branch)"
+    return float(roots[-1]), "one root (at or above Bagnold T(e2))"
+
+
+# --------------------------------------------------------------------------------------------
+# job glue
+# --------------------------------------------------------------------------------------------
+def job_logging(log_path):
+    """Send this job's log records (``granshear`` logger and warnings) and stderr to ``log_path``."""
+    import logging
+    import sys
+    import warnings
+
+    Path(log_path).parent.mkdir(parents=True, exist_ok=True)
+    fh = open(log_path, "w", buffering=1)
+    sys.stderr = fh
+    logging.basicConfig(stream=fh, level=logging.INFO, force=True,
+                        format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    logging.captureWarnings(True)
+    warnings.simplefilter("default")
+    return logging.getLogger("granshear.workflow")

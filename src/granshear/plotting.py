@@ -1,0 +1,135 @@
+"""One style for all figures: labels with units, line and marker conventions, atomic PDF+PNG output.
+
+Conventions used by every figure script (``workflow/scripts/fig*.py``):
+
+* Grad's theory: solid lines; unstable branch (dγ̇/dT < 0): dotted; fold points: open circles.
+* Bagnold asymptotes (constant e): dashed, e1 in blue-grey, e2 in brown-grey.
+* Simulations: filled symbols with one-standard-error bars; started on the lower branch: ▲,
+  upper branch: ▼, from the unique state: ●. Runs that did not reach a steady state are drawn
+  hollow.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from .io import atomic_path  # noqa: E402
+
+# axis labels (reduced units, see granshear.__init__)
+GAMMA_DOT = r"$\dot\gamma^* = \dot\gamma\, d / v_\mathrm{c}$"
+T_STAR = r"$T^* = T / (m v_\mathrm{c}^2)$"
+DT_STAR = r"$\Delta T^* = \Delta T / (m v_\mathrm{c}^2)$"
+ETA_STAR = r"$\eta^* = \eta\, d^2 / (m v_\mathrm{c})$"
+LABELS = {"T_star": T_STAR, "dT_star": DT_STAR, "eta_star": ETA_STAR, "gamma_dot_star": GAMMA_DOT}
+
+THEORY_COLOR = "black"
+BAGNOLD_COLORS = {"e1": "#4c72b0", "e2": "#b05a2c"}
+BRANCH_MARKERS = {"lower": "^", "upper": "v", "unique": "o"}
+BRANCH_COLORS = {"lower": "#1f77b4", "upper": "#d62728", "unique": "#2ca02c"}
+ENGINE_NAMES = {"edmd": "EDMD", "dsmc": "DSMC"}
+
+STYLE = {
+    "figure.dpi": 100,
+    "savefig.dpi": 200,
+    "font.size": 9,
+    "axes.labelsize": 9,
+    "axes.titlesize": 9,
+    "legend.fontsize": 7,
+    "legend.frameon": False,
+    "xtick.labelsize": 8,
+    "ytick.labelsize": 8,
+    "xtick.direction": "in",
+    "ytick.direction": "in",
+    "xtick.top": True,
+    "ytick.right": True,
+    "lines.linewidth": 1.4,
+    "lines.markersize": 5,
+    "errorbar.capsize": 2,
+    "pdf.fonttype": 42,
+    "savefig.bbox": "tight",
+}
+
+
+def use_style() -> None:
+    plt.rcParams.update(STYLE)
+
+
+def e_label(e1, e2) -> str:
+    return rf"$(e_1, e_2) = ({e1:g}, {e2:g})$"
+
+
+def save(fig, *paths) -> None:
+    """Write ``fig`` to every path (format from the suffix), each atomically."""
+    for p in paths:
+        with atomic_path(p) as tmp:
+            fig.savefig(tmp, format=Path(p).suffix.lstrip("."))
+    plt.close(fig)
+
+
+def read_tables(paths) -> pd.DataFrame:
+    """Concatenate CSV tables (an empty frame for no paths)."""
+    paths = list(paths)
+    if not paths:
+        return pd.DataFrame()
+    return pd.concat([pd.read_csv(p) for p in paths], ignore_index=True)
+
+
+def select(df: pd.DataFrame, e1, e2, tol=1e-9) -> pd.DataFrame:
+    """Rows of ``df`` for the law (e1, e2)."""
+    if df.empty:
+        return df
+    m = (np.abs(df["e1"] - e1) < tol) & (np.abs(df["e2"] - e2) < tol)
+    return df[m]
+
+
+def seed_average(md: pd.DataFrame, quantity: str) -> pd.DataFrame:
+    """Mean over seeds of ``quantity`` per (engine, e1, e2, gamma_dot*, branch), with its error.
+
+    The error combines the runs' own standard errors and, with several seeds, the scatter between
+    them: err = max(sqrt(sum err_i^2)/k, std/sqrt(k)).
+    """
+    keys = ["engine", "e1", "e2", "gamma_dot_star", "branch"]
+    if md.empty:
+        return pd.DataFrame(columns=keys + [quantity, f"{quantity}_err", "steady", "n_seeds"])
+    err = f"{quantity}_err"
+
+    def agg(g):
+        v = g[quantity].to_numpy(float)
+        e = g[err].to_numpy(float) if err in g else np.full(len(g), np.nan)
+        k = np.isfinite(v).sum()
+        mean = np.nanmean(v) if k else np.nan
+        own = np.sqrt(np.nansum(e**2)) / max(k, 1)
+        spread = np.nanstd(v, ddof=1) / np.sqrt(k) if k > 1 else 0.0
+        return pd.Series({quantity: mean, err: max(own, spread), "n_seeds": int(k),
+                          "steady": bool(g["steady"].astype(bool).all())})
+
+    return md.groupby(keys, as_index=False).apply(agg, include_groups=False).reset_index(drop=True)
+
+
+def plot_md(ax, md: pd.DataFrame, quantity: str, label_engine=True, branches=None) -> None:
+    """Simulation symbols with error bars, one marker per start branch."""
+    avg = seed_average(md, quantity)
+    for branch, g in avg.groupby("branch"):
+        if branches is not None and branch not in branches:
+            continue
+        g = g.sort_values("gamma_dot_star")
+        engine = ENGINE_NAMES.get(str(g["engine"].iloc[0]), str(g["engine"].iloc[0]))
+        label = {"lower": f"{engine}, started on lower branch",
+                 "upper": f"{engine}, started on upper branch",
+                 "unique": engine}.get(branch, f"{engine} ({branch})")
+        ok = g["steady"].astype(bool).to_numpy()
+        color = BRANCH_COLORS.get(branch, "0.3")
+        marker = BRANCH_MARKERS.get(branch, "s")
+        yerr = g[f"{quantity}_err"].to_numpy(float)
+        yerr = np.where(np.isfinite(yerr), yerr, 0.0)
+        for mask, face, lab in ((ok, color, label), (~ok, "none", f"{label} (not steady)")):
+            if mask.any():
+                ax.errorbar(g["gamma_dot_star"].to_numpy()[mask], g[quantity].to_numpy(float)[mask],
+                            yerr=yerr[mask], fmt=marker, color=color, mfc=face, mec=color,
+                            ms=5, lw=0.8, zorder=5, label=lab if label_engine else None)

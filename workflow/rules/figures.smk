@@ -1,0 +1,82 @@
+# The four figures, each from its own script and only the tables it shows. Simulation tables are
+# inputs only when the config lists simulation points for that figure (and simulate is true).
+
+
+def md_input(fig):
+    return [md_table_path(fig)] if md_enabled(config, fig) else []
+
+
+FIG_RESOURCES = dict(mem_mb=1000, runtime=5)
+
+
+rule fig1:
+    """Fig. 1: T*, dT*, eta* vs gamma_dot* for each (e1, e2) set, with Bagnold asymptotes."""
+    input:
+        curves=[flow_curve_path(e1, e2) for e1, e2 in curve_sets(config, "fig1")],
+        md=md_input("fig1"),
+    output:
+        pdf="results/figures/fig1.pdf",
+        png="results/figures/fig1.png",
+    log:
+        "results/logs/figures/fig1.log",
+    threads: 1
+    resources:
+        **FIG_RESOURCES,
+    script:
+        "../scripts/fig1.py"
+
+
+rule fig2:
+    """Fig. 2: the S-shaped eta*(gamma_dot*) with its branches and folds."""
+    input:
+        curve=[flow_curve_path(e1, e2) for e1, e2 in curve_sets(config, "fig2")],
+        folds=[folds_path(e1, e2) for e1, e2 in curve_sets(config, "fig2")],
+        md=md_input("fig2"),
+    output:
+        pdf="results/figures/fig2.pdf",
+        png="results/figures/fig2.png",
+    log:
+        "results/logs/figures/fig2.log",
+    threads: 1
+    resources:
+        **FIG_RESOURCES,
+    script:
+        "../scripts/fig2.py"
+
+
+rule fig3:
+    """Fig. 3: eta*(gamma_dot*, e1) at fixed e2 in 3D, with the line of fold points."""
+    input:
+        curves=[flow_curve_path(e1, e2) for e1, e2 in curve_sets(config, "fig3")],
+        fold_line=f"results/theory/fold_line/e2_{fmt(config['fig3']['e2'])}.csv",
+    output:
+        pdf="results/figures/fig3.pdf",
+        png="results/figures/fig3.png",
+    log:
+        "results/logs/figures/fig3.log",
+    threads: 1
+    resources:
+        **FIG_RESOURCES,
+    script:
+        "../scripts/fig3.py"
+
+
+rule fig4:
+    """Fig. 4: phase diagram in (e1, e2): grid classification (shaded) and root-found boundary."""
+    input:
+        classify="results/tables/fig4_classification.csv",
+        boundary="results/tables/fig4_boundary.csv",
+    params:
+        # the laws of Figs. 1 and 2, marked in the diagram
+        marks=[(s["e1"], s["e2"], f"1{chr(97 + i)}") for i, s in enumerate(config["fig1"]["sets"])]
+        + [(config["fig2"]["e1"], config["fig2"]["e2"], "2")],
+    output:
+        pdf="results/figures/fig4.pdf",
+        png="results/figures/fig4.png",
+    log:
+        "results/logs/figures/fig4.log",
+    threads: 1
+    resources:
+        **FIG_RESOURCES,
+    script:
+        "../scripts/fig4.py"

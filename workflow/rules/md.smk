@@ -1,0 +1,73 @@
+# Simulations (event-driven MD or DSMC) overlaid on Figs. 1 and 2.
+#
+# One job per (figure, engine, e1, e2, gamma_dot*, branch, seed), writing a JSON result with its
+# provenance; join_md gathers a figure's results into one CSV table (one row per run).
+#
+# Numba JIT cache: every job uses the one cache directory config["numba_cache_dir"] (exported as
+# NUMBA_CACHE_DIR by the Snakefile). warmup_numba compiles an engine's kernels once with a tiny
+# run before any real run starts, so parallel jobs load the compiled code instead of each spending
+# the JIT time (numba writes cache files by atomic rename, so a race is wasteful, not corrupting).
+# The real runs depend on the warm-up flag through ancient(): recompiling after an engine edit
+# (the warm-up reruns when the engine's sources change) does not by itself rerun the simulations;
+# force those with `snakemake -j2 -R run_md` after changing the physics of an engine.
+
+
+def md_cfg(wildcards):
+    return config["md"][wildcards.fig]
+
+
+rule warmup_numba:
+    """Compile an engine's numba kernels into the shared cache with a tiny run."""
+    input:
+        lambda wc: ENGINE_SOURCES[wc.engine],
+    output:
+        "results/md/warmup/{engine}.done",
+    params:
+        phi=PHI,
+        n_particles=config["md"]["warmup"]["n_particles"],
+        collisions_per_particle=config["md"]["warmup"]["collisions_per_particle"],
+        cache_dir=config["numba_cache_dir"],
+    log:
+        "results/logs/md/warmup_{engine}.log",
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=30,
+    script:
+        "../scripts/warmup_numba.py"
+
+
+rule run_md:
+    """One simulation of uniform shear at gamma_dot*, started on a theoretical branch."""
+    input:
+        warm=ancient("results/md/warmup/{engine}.done"),
+    output:
+        "results/md/{fig}/{engine}/e1_{e1}_e2_{e2}/gd_{gamma_dot}_{branch}_s{seed}.json",
+    params:
+        phi=PHI,
+        n_particles=lambda wc: md_cfg(wc)["n_particles"],
+        collisions_per_particle=lambda wc: md_cfg(wc)["collisions_per_particle"],
+    log:
+        "results/logs/md/{fig}/{engine}/e1_{e1}_e2_{e2}/gd_{gamma_dot}_{branch}_s{seed}.log",
+    threads: 1
+    resources:
+        mem_mb=lambda wc: md_cfg(wc)["mem_mb"],
+        runtime=lambda wc, attempt: md_cfg(wc)["runtime_min"] * attempt,
+    script:
+        "../scripts/run_md.py"
+
+
+rule join_md:
+    """All simulations of one figure in one table (one row per run)."""
+    input:
+        lambda wc: [md_result_path(wc.fig, job) for job in md_jobs(config, wc.fig)],
+    output:
+        "results/tables/md_{fig}.csv",
+    log:
+        "results/logs/md/join_{fig}.log",
+    threads: 1
+    resources:
+        mem_mb=500,
+        runtime=5,
+    script:
+        "../scripts/join_md.py"

@@ -129,18 +129,18 @@ def test_elastic_collision_frequency_is_boltzmann_rate():
 
 
 def test_anisotropy_relaxes_at_grads_rate():
-    """Small anisotropy of a Gaussian decays at Grad's ν(e=1) = (16√π/5) n √T (linear order)."""
-    eps = 0.05
+    """The anisotropy of a Gaussian decays at Grad's ν(e=1) = (16√π/5) n √T (exact for the
+    initial rate; the developing non-Grad moments change it by ~1 % over one 1/ν)."""
+    eps = 0.2
     P = np.diag([1 + 2 * eps, 1 - eps, 1 - eps])
-    rates = []
-    for seed in range(3):
-        c = dsmc.run_cooling(1.0, 1.0, n_particles=100_000, collisions_per_particle=0.6,
-                             seed=seed, init_P=P, dt_factor=0.05)
-        V = c.V_final
-        d_end = (np.mean(V[:, 0] ** 2) - np.mean(V[:, 1] ** 2)) / c.T0
-        rates.append(-math.log(d_end / (3 * eps)) / c.t[-1])
+    tr = dsmc.simulate(1.0, 1.0, 0.0, n_particles=300_000, collisions_per_particle=0.6, seed=0,
+                       T_init=1.0, init_P=P, dt_factor=0.05)
+    t = np.concatenate([[0.0], tr.t])
+    d = np.concatenate([[tr.P0[0, 0] - tr.P0[1, 1]], tr.P[:, 0] - tr.P[:, 1]]) / tr.n
+    rate = -np.polyfit(t, np.log(d), 1)[0]
     nu_grad = 16 * math.sqrt(math.pi) / 5 * N_DENS
-    assert np.mean(rates) / nu_grad == pytest.approx(1.0, abs=0.05)
+    assert rate * t[-1] > 0.8
+    assert rate / nu_grad == pytest.approx(1.0, abs=0.04)
 
 
 # ----------------------------------------------------------------------------- cooling

@@ -173,60 +173,58 @@ def _init_velocities(s, n_particles, chol):
 
 
 @njit(cache=True)
-def _stream_all(V, tau, gd, bound_tau):
-    """Exact free flight of every particle by ``tau``; returns max_i of the squared speed bound
-    over the next ``bound_tau`` of streaming: (|V_x| + γ̇ bound_tau |V_y|)² + V_y² + V_z²."""
+def _stream_all(V, tl, tau, gd, bound_tau, lazy, mom):
+    """One pass over the particles: exact free flight V_x −= γ̇ τ_i V_y with τ_i = ``tau`` (or
+    ``tau − tl[i]`` and then tl[i] = 0 when ``lazy``), the moments of the streamed velocities into
+    ``mom`` (<Vx>, <Vy>, <Vz>, central <VxVx>, <VyVy>, <VzVz>, <VxVy>, <V^4>; the mean is zero
+    but for rounding, so <V^4> is taken about 0), and the return value
+    max_i [(|V_x| + γ̇ bound_tau |V_y|)² + V_y² + V_z²], the squared speed bound over the next
+    ``bound_tau`` of streaming."""
+    n = V.shape[0]
     vmax2 = 0.0
     gb = abs(gd) * bound_tau
-    for i in range(V.shape[0]):
-        vx = V[i, 0] - gd * tau * V[i, 1]
-        V[i, 0] = vx
-        vy = V[i, 1]
-        vz = V[i, 2]
-        b = abs(vx) + gb * abs(vy)
-        b2 = b * b + vy * vy + vz * vz
-        if b2 > vmax2:
-            vmax2 = b2
-    return vmax2
-
-
-@njit(cache=True)
-def _moments(V, mom):
-    """mom[:] = <Vx>, <Vy>, <Vz>, <VxVx>, <VyVy>, <VzVz>, <VxVy>, <V^4> (central)."""
-    n = V.shape[0]
-    mx = 0.0
-    my = 0.0
-    mz = 0.0
-    for i in range(n):
-        mx += V[i, 0]
-        my += V[i, 1]
-        mz += V[i, 2]
-    mx /= n
-    my /= n
-    mz /= n
+    sx = 0.0
+    sy = 0.0
+    sz = 0.0
     sxx = 0.0
     syy = 0.0
     szz = 0.0
     sxy = 0.0
     s4 = 0.0
     for i in range(n):
-        vx = V[i, 0] - mx
-        vy = V[i, 1] - my
-        vz = V[i, 2] - mz
+        vy = V[i, 1]
+        vz = V[i, 2]
+        if lazy:
+            vx = V[i, 0] - gd * (tau - tl[i]) * vy
+            tl[i] = 0.0
+        else:
+            vx = V[i, 0] - gd * tau * vy
+        V[i, 0] = vx
+        b = abs(vx) + gb * abs(vy)
+        b2 = b * b + vy * vy + vz * vz
+        if b2 > vmax2:
+            vmax2 = b2
+        sx += vx
+        sy += vy
+        sz += vz
         sxx += vx * vx
         syy += vy * vy
         szz += vz * vz
         sxy += vx * vy
         v2 = vx * vx + vy * vy + vz * vz
         s4 += v2 * v2
+    mx = sx / n
+    my = sy / n
+    mz = sz / n
     mom[0] = mx
     mom[1] = my
     mom[2] = mz
-    mom[3] = sxx / n
-    mom[4] = syy / n
-    mom[5] = szz / n
-    mom[6] = sxy / n
+    mom[3] = sxx / n - mx * mx
+    mom[4] = syy / n - my * my
+    mom[5] = szz / n - mz * mz
+    mom[6] = sxy / n - mx * my
     mom[7] = s4 / n
+    return vmax2
 
 
 @njit(cache=True)
@@ -254,13 +252,11 @@ def _advance(V, tl, s, law, gd, rate_pref, nu_pref, dt_factor, mode, coll_stop, 
         T_start = T
         # --- free flight before the collisions (and the majorant for them)
         if mode == 0:
-            vmax2 = _stream_all(V, dt, gd, 0.0)
+            vmax2 = _stream_all(V, tl, dt, gd, 0.0, False, mom)
         elif mode == 1:
-            vmax2 = _stream_all(V, 0.5 * dt, gd, 0.0)
-        else:
-            vmax2 = _stream_all(V, 0.0, gd, dt)
-            for i in range(n):
-                tl[i] = 0.0
+            vmax2 = _stream_all(V, tl, 0.5 * dt, gd, 0.0, False, mom)
+        else:  # particles are synchronised at the step start (tl = 0)
+            vmax2 = _stream_all(V, tl, 0.0, gd, dt, False, mom)
         gmax = 2.0 * math.sqrt(vmax2)
         gmax2 = gmax * gmax
         # --- collisions: Bird's time counter, tau runs over [0, dt)
@@ -339,13 +335,11 @@ def _advance(V, tl, s, law, gd, rate_pref, nu_pref, dt_factor, mode, coll_stop, 
             tau -= dt
         # --- free flight after the collisions: the total streaming of the step is dt_eff
         if mode == 0:
-            _stream_all(V, dt_eff - dt, gd, 0.0)
+            _stream_all(V, tl, dt_eff - dt, gd, 0.0, False, mom)
         elif mode == 1:
-            _stream_all(V, dt_eff - 0.5 * dt, gd, 0.0)
+            _stream_all(V, tl, dt_eff - 0.5 * dt, gd, 0.0, False, mom)
         else:
-            for i in range(n):
-                V[i, 0] -= gd * (dt_eff - tl[i]) * V[i, 1]
-        _moments(V, mom)
+            _stream_all(V, tl, dt_eff, gd, 0.0, True, mom)
         T = (mom[3] + mom[4] + mom[5]) / 3.0
         t += dt_eff
         ist[0] += ncoll

@@ -30,9 +30,9 @@ fig3:                     # eta*(gamma_dot*, e1) at fixed e2, and the fold line
 fig4:                     # phase diagram in (e1, e2)
   # The S-region is a strip e2 > e2_c(e1) with e2_c between ~0.92 (e1 -> 0) and 1 (e1 -> 1),
   # so the e2 axis is zoomed to [0.9, 1).
-  e1: {start: 0.50, stop: 0.99, num: 50}          # classification grid (one job per e1 row)
+  e1: {start: 0.50, stop: 0.99, num: 50}          # classification grid
   e2: {start: 0.90, stop: 0.9975, num: 40}
-  boundary_e1: {start: 0.50, stop: 0.99, num: 50} # root-found boundary e2_c(e1) (one job per e1)
+  boundary_e1: {start: 0.50, stop: 0.99, num: 99} # root-found boundary e2_c(e1)
 
 # Simulations overlaid on Figs. 1 and 2. One job per (engine, e1, e2, gamma_dot*, branch, seed).
 # branches: 'unique' starts from Grad's single steady state; 'lower'/'upper' start from the lowest /

@@ -70,6 +70,7 @@ rule fig4:
         # the laws of Figs. 1 and 2, marked in the diagram
         marks=[(s["e1"], s["e2"], f"1{chr(97 + i)}") for i, s in enumerate(config["fig1"]["sets"])]
         + [(config["fig2"]["e1"], config["fig2"]["e2"], "2")],
+        fig3_e2=config["fig3"]["e2"],
     output:
         pdf="results/figures/fig4.pdf",
         png="results/figures/fig4.png",

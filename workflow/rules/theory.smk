@@ -1,5 +1,5 @@
-# Grad's theory: flow curves, fold points, fold line, phase diagram. One job per (e1, e2) set or
-# per grid row/point, so that extending a grid in the config runs only the new points.
+# Grad's theory: flow curves, fold points, fold line, phase diagram. One flow-curve job per (e1, e2)
+# set (shared by Figs. 1-3), so adding a curve to the config runs only that curve.
 
 
 rule theory_curve:
@@ -44,61 +44,45 @@ rule fold_line:
         "../scripts/fold_line.py"
 
 
-rule classify_row:
-    """Number of folds of gamma_dot*(T*) for one e1 and every e2 of the Fig. 4 grid."""
+# The phase diagram is one job per table, not one per grid point: the whole (e1, e2) grid takes
+# ~0.02 s per e1 row and the boundary ~4 ms per e1, while a Snakemake script job costs ~2 s of
+# start-up, so per-point jobs made the theory part ~5x slower for no gain in rerun time.
+
+
+rule phase_classification:
+    """Number of folds of gamma_dot*(T*) (0: single-valued eta*, 2: S-shape) on the Fig. 4 grid."""
     input:
         THEORY_SOURCES,
     output:
-        "results/theory/phase/classify/e1_{e1}.csv",
+        "results/tables/fig4_classification.csv",
     params:
         phi=PHI,
+        e1_values=grid(config["fig4"]["e1"]),
         e2_values=grid(config["fig4"]["e2"]),
     log:
-        "results/logs/theory/classify_e1_{e1}.log",
+        "results/logs/theory/phase_classification.log",
     threads: 1
     resources:
         mem_mb=500,
         runtime=10,
     script:
-        "../scripts/classify_row.py"
+        "../scripts/phase_classification.py"
 
 
-rule boundary_point:
-    """The critical e2 above which the S-shape exists, for one e1 (root-found)."""
+rule phase_boundary:
+    """The root-found boundary e2_c(e1) of the S-shape region (Fig. 4)."""
     input:
         THEORY_SOURCES,
     output:
-        "results/theory/phase/boundary/e1_{e1}.csv",
+        "results/tables/fig4_boundary.csv",
     params:
         phi=PHI,
+        e1_values=grid(config["fig4"]["boundary_e1"]),
     log:
-        "results/logs/theory/boundary_e1_{e1}.log",
+        "results/logs/theory/phase_boundary.log",
     threads: 1
     resources:
         mem_mb=500,
         runtime=10,
     script:
-        "../scripts/boundary_point.py"
-
-
-rule phase_tables:
-    """Join the Fig. 4 rows and points into one classification and one boundary table."""
-    input:
-        classify=expand(
-            "results/theory/phase/classify/e1_{e1}.csv", e1=[fmt(v) for v in grid(config["fig4"]["e1"])]
-        ),
-        boundary=expand(
-            "results/theory/phase/boundary/e1_{e1}.csv",
-            e1=[fmt(v) for v in grid(config["fig4"]["boundary_e1"])],
-        ),
-    output:
-        classify="results/tables/fig4_classification.csv",
-        boundary="results/tables/fig4_boundary.csv",
-    log:
-        "results/logs/theory/phase_tables.log",
-    threads: 1
-    resources:
-        mem_mb=500,
-        runtime=5,
-    script:
-        "../scripts/join_tables.py"
+        "../scripts/phase_boundary.py"

@@ -16,7 +16,7 @@ md = gp.read_tables(snakemake.input.md)
 e1, e2 = float(c["e1"].iloc[0]), float(c["e2"].iloc[0])
 md = gp.select(md, e1, e2)
 
-fig, axes = plt.subplots(1, 2, figsize=(7.0, 3.2))
+fig, axes = plt.subplots(1, 2, figsize=(7.0, 3.7))
 
 
 def draw(ax, log_axes):
@@ -48,7 +48,6 @@ draw(ax, True)
 ax.set_xlim(c["gamma_dot_star"].min(), c["gamma_dot_star"].max())
 ax.set_ylim(c["eta_star"].min() / 2, c["eta_star"].max() * 2)
 ax.set_title("(a) " + gp.e_label(e1, e2))
-ax.legend(loc="upper left")
 
 ax = axes[1]
 draw(ax, False)
@@ -70,5 +69,7 @@ else:
     ax.set_title("(b) no S-shape for this law")
 log.info("(e1, e2)=(%g, %g): %d folds, %d simulation runs", e1, e2, len(folds), len(md))
 
-fig.tight_layout()
+handles, labels = axes[0].get_legend_handles_labels()
+fig.tight_layout(rect=(0, 0.12, 1, 1))
+fig.legend(handles, labels, loc="lower center", ncol=3, bbox_to_anchor=(0.5, 0.0))
 gp.save(fig, snakemake.output.pdf, snakemake.output.png)

@@ -42,6 +42,12 @@ for e1, e2, name in snakemake.params.marks:
     ax.plot(e1, e2, marker="*", color="crimson", ms=8, zorder=4)
     ax.annotate(name, (e1, e2), textcoords="offset points", xytext=(4, -9), fontsize=7,
                 color="crimson")
+e2_fig3 = float(snakemake.params.fig3_e2)
+ax.axhline(e2_fig3, color="crimson", lw=0.8, ls=":", zorder=2)
+ax.annotate("Fig. 3", (e1v.min(), e2_fig3), textcoords="offset points", xytext=(2, 2), fontsize=7,
+            color="crimson")
+ax.text(0.35, 0.35, "single-valued\n" + r"$\eta^*(\dot\gamma^*)$", transform=ax.transAxes,
+        ha="center", va="center", fontsize=8, color="0.3")
 ax.set_xlim(edges(e1v)[0], edges(e1v)[-1])
 ax.set_ylim(edges(e2v)[0], edges(e2v)[-1])
 ax.set_xlabel(r"$e_1$ (restitution for $v_n < v_\mathrm{c}$)")

@@ -1,0 +1,21 @@
+"""Event-driven molecular dynamics of inelastic hard spheres under Lees–Edwards shear.
+
+- :mod:`.kernels`   numba kernels (pair prediction, heap calendar, sheared cells, event loop)
+- :mod:`.system`    :class:`System`: state, set-up, chunked driver, state access
+- :mod:`.reference` brute-force O(N^2) reference engine for tests
+- :mod:`.shear`     :func:`run_shear`: one steady-shear run -> ShearRunResult
+"""
+from .system import InelasticCollapseError, System, box_side, chi_cs, enskog_collision_frequency
+
+__all__ = ["System", "InelasticCollapseError", "box_side", "chi_cs",
+           "enskog_collision_frequency"]
+from .shear import run_shear  # noqa: E402
+
+__all__ += ["run_shear", "simulate"]
+
+
+def simulate(n_particles, n_collisions, *, phi=0.01, gamma_dot=0.0, e1=1.0, e2=1.0, T_init=1.0,
+             seed=0, **kw) -> System:
+    """Build a :class:`System` and run it for ``n_collisions`` collisions; returns it (synced)."""
+    return System(n_particles, phi=phi, gamma_dot=gamma_dot, e1=e1, e2=e2, T_init=T_init,
+                  seed=seed, **kw).run(n_collisions=n_collisions)

@@ -1,0 +1,785 @@
+"""Numba kernels of the event-driven MD: pair prediction, heap, cells with Lees–Edwards, events.
+
+Everything here works on plain typed arrays (float64 / int64) so each kernel can be called and
+tested from Python. Units m = d = v_c = 1 (see :mod:`granshear`).
+
+State layout (arrays owned by :class:`granshear.edmd.system.System`)
+--------------------------------------------------------------------
+pos[N,3], vel[N,3]  position at the particle's own time tloc[i], lab-frame velocity
+cell[N]             flat cell index c = cx + nc*(cy + nc*cz); head[nc^3], nxt[N], prv[N] the
+                    doubly linked cell lists
+tcol, pcol, ccol    each particle's best collision candidate: time, partner, partner's collision
+                    counter when it was predicted (the candidate is stale if count[partner] moved)
+tcell, dcell        next cell-crossing time and direction (0:+x 1:-x 2:+y 3:-y 4:+z 5:-z)
+count[N]            collisions suffered by each particle (invalidation counters)
+heap, hpos, key     binary min-heap of N+1 entries keyed by particle: key[i] = min(tcol, tcell);
+                    entry N is the global Lees–Edwards column-shift event
+lastt, rapid        time of the last collision and the number of consecutive collisions closer than
+                    COLLAPSE_DT (inelastic-collapse detector)
+fp (float64)        see the F_* indices; ip (int64) see the I_*; acc (float64) the A_* accumulators
+
+Times are relative to the current *epoch*; the driver rebases (all times -= t) between chunks, so
+the clock never grows. The Lees–Edwards offset is delta(t) = L * frac(f0 + gamma_dot*t) where f0 in
+[0, 1) is the fractional part of the strain at the epoch start (the integer part is kept by the
+driver as a Python int): shifts are never accumulated.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from granshear.restitution import e_step
+
+# fp indices
+F_L, F_ELL, F_GD, F_F0, F_E1, F_E2, F_VC, F_GDL, F_TNOW, F_TEPOCH = range(10)
+N_FP = 10
+# ip indices
+I_N, I_NC, I_J, I_SNEXT, I_NCOLL, I_NLOG, I_LOGCAP, I_BAD = range(8)
+N_IP = 8
+# acc indices: kinetic integrals sum m int V_a V_b dt; collisional virial sum m dv1_a r12_b
+A_KXX, A_KYY, A_KZZ, A_KXY, A_CXX, A_CYY, A_CZZ, A_CXY, A_ELOST, A_NCOLL, A_NABOVE, \
+    A_NCROSS, A_NSHIFT, A_NINVALID, A_KYZ, A_KXZ = range(16)
+N_ACC = 16
+
+# status codes returned by run_events
+ST_TSTOP, ST_MAXCOLL, ST_MAXEVENTS, ST_COLLAPSE = 0, 1, 2, -1
+
+COLLAPSE_DT = 1e-10   # two collisions of a particle closer than this (time units d/v_c) ...
+COLLAPSE_N = 1000     # ... this many times in a row = inelastic collapse
+INF = np.inf
+
+
+# --------------------------------------------------------------------------- pair prediction
+@njit(cache=True, inline="always")
+def pair_time(i, k, t, delta, pos, vel, tloc, L, gdL):
+    """Absolute time of the next contact of i and k after t (inf if none), Lees–Edwards image.
+
+    Citardauq root t = c / (-b + sqrt(b^2 - a c)) of |dr + dv t|^2 = 1 (stable for small c). A pair
+    that overlaps (c < 0) while approaching (b < 0) collides at once (returns t).
+    """
+    dti = t - tloc[i]
+    dtk = t - tloc[k]
+    dx = (pos[k, 0] + vel[k, 0] * dtk) - (pos[i, 0] + vel[i, 0] * dti)
+    dy = (pos[k, 1] + vel[k, 1] * dtk) - (pos[i, 1] + vel[i, 1] * dti)
+    dz = (pos[k, 2] + vel[k, 2] * dtk) - (pos[i, 2] + vel[i, 2] * dti)
+    dvx = vel[k, 0] - vel[i, 0]
+    dvy = vel[k, 1] - vel[i, 1]
+    dvz = vel[k, 2] - vel[i, 2]
+    half = 0.5 * L
+    if dy > half:
+        dy -= L
+        dx -= delta
+        dvx -= gdL
+    elif dy < -half:
+        dy += L
+        dx += delta
+        dvx += gdL
+    if dx > half:
+        dx -= L
+        if dx > half:
+            dx -= L
+    elif dx < -half:
+        dx += L
+        if dx < -half:
+            dx += L
+    if dz > half:
+        dz -= L
+    elif dz < -half:
+        dz += L
+    b = dx * dvx + dy * dvy + dz * dvz
+    if b >= 0.0:
+        return INF
+    c = dx * dx + dy * dy + dz * dz - 1.0
+    a = dvx * dvx + dvy * dvy + dvz * dvz
+    disc = b * b - a * c
+    if disc < 0.0:
+        return INF
+    dt = c / (-b + math.sqrt(disc))
+    if dt < 0.0:
+        dt = 0.0
+    return t + dt
+
+
+@njit(cache=True)
+def le_image(i, k, delta, pos, vel, L, gdL, out):
+    """r_i - r_k and v_i - v_k (k's nearest Lees–Edwards image) into out[0:3], out[3:6].
+
+    Both particles must be at the same time.
+    """
+    dx = pos[i, 0] - pos[k, 0]
+    dy = pos[i, 1] - pos[k, 1]
+    dz = pos[i, 2] - pos[k, 2]
+    dvx = vel[i, 0] - vel[k, 0]
+    half = 0.5 * L
+    if dy > half:       # k's image above: (x + delta, y + L), v_x + gdL
+        dy -= L
+        dx -= delta
+        dvx -= gdL
+    elif dy < -half:
+        dy += L
+        dx += delta
+        dvx += gdL
+    dx -= L * np.rint(dx / L)
+    dz -= L * np.rint(dz / L)
+    out[0] = dx
+    out[1] = dy
+    out[2] = dz
+    out[3] = dvx
+    out[4] = vel[i, 1] - vel[k, 1]
+    out[5] = vel[i, 2] - vel[k, 2]
+
+
+# --------------------------------------------------------------------------- heap
+@njit(cache=True)
+def heap_update(e, heap, hpos, key):
+    """Restore the heap after key[e] changed (either direction)."""
+    p = hpos[e]
+    ke = key[e]
+    # sift up
+    moved = False
+    while p > 0:
+        q = (p - 1) >> 1
+        f = heap[q]
+        if key[f] <= ke:
+            break
+        heap[p] = f
+        hpos[f] = p
+        p = q
+        moved = True
+    if not moved:
+        n = heap.shape[0]
+        while True:
+            c = 2 * p + 1
+            if c >= n:
+                break
+            fc = heap[c]
+            kc = key[fc]
+            c2 = c + 1
+            if c2 < n:
+                f2 = heap[c2]
+                k2 = key[f2]
+                if k2 < kc:
+                    c = c2
+                    fc = f2
+                    kc = k2
+            if kc >= ke:
+                break
+            heap[p] = fc
+            hpos[fc] = p
+            p = c
+    heap[p] = e
+    hpos[e] = p
+
+
+@njit(cache=True)
+def heap_build(heap, hpos, key):
+    n = key.shape[0]
+    order = np.argsort(key, kind="mergesort")  # a sorted array is a heap
+    for p in range(n):
+        heap[p] = order[p]
+        hpos[order[p]] = p
+
+
+@njit(cache=True)
+def heap_check(heap, hpos, key):
+    """True if heap/hpos are consistent and satisfy the heap property (for tests)."""
+    n = heap.shape[0]
+    for p in range(n):
+        if hpos[heap[p]] != p:
+            return False
+        if p > 0 and key[heap[(p - 1) >> 1]] > key[heap[p]]:
+            return False
+    return True
+
+
+# --------------------------------------------------------------------------- cells
+@njit(cache=True, inline="always")
+def cell_of(x, y, z, ell, nc):
+    cx = int(x / ell)
+    cy = int(y / ell)
+    cz = int(z / ell)
+    cx = min(max(cx, 0), nc - 1)
+    cy = min(max(cy, 0), nc - 1)
+    cz = min(max(cz, 0), nc - 1)
+    return cx + nc * (cy + nc * cz)
+
+
+@njit(cache=True, inline="always")
+def cell_insert(i, c, cell, head, nxt, prv):
+    h = head[c]
+    nxt[i] = h
+    prv[i] = -1
+    if h >= 0:
+        prv[h] = i
+    head[c] = i
+    cell[i] = c
+
+
+@njit(cache=True, inline="always")
+def cell_remove(i, cell, head, nxt, prv):
+    p = prv[i]
+    n = nxt[i]
+    if p >= 0:
+        nxt[p] = n
+    else:
+        head[cell[i]] = n
+    if n >= 0:
+        prv[n] = p
+
+
+@njit(cache=True, inline="always")
+def row_cols(cx, cy, dy, nc, j):
+    """Neighbour row dy of cell (cx, cy): (row index, first column, number of columns).
+
+    Across the y = L boundary the image box is shifted by delta = (j + f) ell, so 4 columns are
+    needed (only 3 when the shear rate is zero, j = -1 signals that).
+    """
+    r = cy + dy
+    if r >= nc:
+        if j < 0:
+            return 0, cx - 1, 3
+        return 0, cx - j - 2, 4
+    if r < 0:
+        if j < 0:
+            return nc - 1, cx - 1, 3
+        return nc - 1, cx + j - 1, 4
+    return r, cx - 1, 3
+
+
+@njit(cache=True, inline="always")
+def crossing_time(i, t, pos, vel, cell, ell, nc):
+    """(absolute time, direction) of particle i's next cell-boundary crossing; pos[i] is at t."""
+    c = cell[i]
+    cx = c % nc
+    cy = (c // nc) % nc
+    cz = c // (nc * nc)
+    best = INF
+    d = -1
+    for a in range(3):
+        ca = cx if a == 0 else (cy if a == 1 else cz)
+        v = vel[i, a]
+        if v > 0.0:
+            dt = ((ca + 1) * ell - pos[i, a]) / v
+            if dt < best:
+                best = dt
+                d = 2 * a
+        elif v < 0.0:
+            dt = (ca * ell - pos[i, a]) / v
+            if dt < best:
+                best = dt
+                d = 2 * a + 1
+    if best < 0.0:
+        best = 0.0
+    return t + best, d
+
+
+# --------------------------------------------------------------------------- scans
+# The neighbour cells to visit are first gathered into a small buffer (cheap integer work), then one
+# loop predicts i against their particles. Few, fat calls: every call that passes arrays costs
+# reference counting, so the inner loop must not call array-taking functions per cell.
+@njit(cache=True, inline="always")
+def wrapc(x, nc):
+    x = x % nc
+    if x < 0:
+        x += nc
+    return x
+
+
+@njit(cache=True, inline="always")
+def gather_block(row, xlo, nx, zlo, nz, nc, buf, nb):
+    for ix in range(nx):
+        x = wrapc(xlo + ix, nc)
+        for iz in range(nz):
+            buf[nb] = x + nc * (row + nc * wrapc(zlo + iz, nc))
+            nb += 1
+    return nb
+
+
+@njit(cache=True)
+def gather_all(c, nc, j, buf):
+    """All neighbour cells of cell c (27, or 30 in a row next to the sheared boundary)."""
+    cx = c % nc
+    cy = (c // nc) % nc
+    cz = c // (nc * nc)
+    nb = 0
+    for dy in range(-1, 2):
+        row, xlo, nx = row_cols(cx, cy, dy, nc, j)
+        nb = gather_block(row, xlo, nx, cz - 1, 3, nc, buf, nb)
+    return nb
+
+
+@njit(cache=True)
+def gather_new(c, d, nc, j, buf):
+    """Cells that became neighbours when a particle entered cell c moving in direction d (no y wrap)."""
+    cx = c % nc
+    cy = (c // nc) % nc
+    cz = c // (nc * nc)
+    nb = 0
+    if d < 2:      # x move: in each row the extreme column on the side of motion is new
+        for dy in range(-1, 2):
+            row, xlo, nx = row_cols(cx, cy, dy, nc, j)
+            xn = xlo + nx - 1 if d == 0 else xlo
+            nb = gather_block(row, xn, 1, cz - 1, 3, nc, buf, nb)
+    elif d < 4:    # y move: the far row is new
+        row, xlo, nx = row_cols(cx, cy, 1 if d == 2 else -1, nc, j)
+        nb = gather_block(row, xlo, nx, cz - 1, 3, nc, buf, nb)
+    else:          # z move: the far plane is new
+        zn = cz + 1 if d == 4 else cz - 1
+        for dy in range(-1, 2):
+            row, xlo, nx = row_cols(cx, cy, dy, nc, j)
+            nb = gather_block(row, xlo, nx, zn, 1, nc, buf, nb)
+    return nb
+
+
+@njit(cache=True)
+def scan_list(i, buf, nb, t, delta, pos, vel, tloc, head, nxt, tcol, pcol, ccol, count, heap,
+              hpos, key, L, gdL):
+    """Predict i against every particle of cells buf[:nb]; update both candidates.
+
+    The partner's heap entry is updated at once; i's own key is left to the caller.
+    """
+    for q in range(nb):
+        k = head[buf[q]]
+        while k >= 0:
+            if k != i:
+                tk = pair_time(i, k, t, delta, pos, vel, tloc, L, gdL)
+                if tk < INF:
+                    if tk < tcol[i]:
+                        tcol[i] = tk
+                        pcol[i] = k
+                        ccol[i] = count[k]
+                    if tk < tcol[k]:
+                        tcol[k] = tk
+                        pcol[k] = i
+                        ccol[k] = count[i]
+                        if tk < key[k]:
+                            key[k] = tk
+                            heap_update(k, heap, hpos, key)
+            k = nxt[k]
+
+
+@njit(cache=True)
+def scan_all(i, t, delta, pos, vel, tloc, cell, head, nxt, tcol, pcol, ccol, count, heap, hpos,
+             key, L, gdL, nc, j, buf):
+    """Predict i against all particles of its (sheared) neighbourhood."""
+    nb = gather_all(cell[i], nc, j, buf)
+    scan_list(i, buf, nb, t, delta, pos, vel, tloc, head, nxt, tcol, pcol, ccol, count, heap,
+              hpos, key, L, gdL)
+
+
+# --------------------------------------------------------------------------- streaming
+@njit(cache=True, inline="always")
+def stream(i, t, pos, vel, tloc, gd, acc):
+    """Move particle i to time t; add its exact kinetic-stress integrals m int V_a V_b dt to acc."""
+    dt = t - tloc[i]
+    if dt == 0.0:
+        return
+    vx = vel[i, 0]
+    vy = vel[i, 1]
+    vz = vel[i, 2]
+    Vx0 = vx - gd * pos[i, 1]        # peculiar V_x at the start; V_x(s) = Vx0 - gd vy s
+    dt2 = dt * dt
+    acc[A_KXX] += Vx0 * Vx0 * dt - gd * Vx0 * vy * dt2 + gd * gd * vy * vy * dt2 * dt / 3.0
+    acc[A_KXY] += vy * (Vx0 * dt - 0.5 * gd * vy * dt2)
+    acc[A_KXZ] += vz * (Vx0 * dt - 0.5 * gd * vy * dt2)
+    acc[A_KYY] += vy * vy * dt
+    acc[A_KZZ] += vz * vz * dt
+    acc[A_KYZ] += vy * vz * dt
+    pos[i, 0] += vx * dt
+    pos[i, 1] += vy * dt
+    pos[i, 2] += vz * dt
+    tloc[i] = t
+
+
+@njit(cache=True, inline="always")
+def le_delta(t, fp):
+    f = fp[F_F0] + fp[F_GD] * t
+    return fp[F_L] * (f - math.floor(f))
+
+
+# --------------------------------------------------------------------------- event loop
+@njit(cache=True)
+def run_events(pos, vel, tloc, cell, head, nxt, prv, tcol, pcol, ccol, tcell, dcell, count,
+               heap, hpos, key, lastt, rapid, fp, ip, acc, logbuf, t_stop, max_coll, max_events):
+    """Process events in time order until t_stop, max_coll collisions or max_events events.
+
+    Returns a status code ST_*; fp[F_TNOW] holds the time of the last event processed.
+    """
+    N = ip[I_N]
+    nc = ip[I_NC]
+    L = fp[F_L]
+    ell = fp[F_ELL]
+    gd = fp[F_GD]
+    gdL = fp[F_GDL]
+    e1 = fp[F_E1]
+    e2 = fp[F_E2]
+    vc = fp[F_VC]
+    sheared = gd != 0.0
+    img = np.empty(6)
+    buf = np.empty(64, np.int64)
+    ncoll = 0
+    nev = 0
+    while True:
+        e = heap[0]
+        t = key[e]
+        if t >= t_stop:
+            return ST_TSTOP
+        if ncoll >= max_coll:
+            return ST_MAXCOLL
+        if nev >= max_events:
+            return ST_MAXEVENTS
+        nev += 1
+        fp[F_TNOW] = t
+        j = ip[I_J] if sheared else -1
+        if e == N:
+            # ---------------- Lees–Edwards column shift: new cross-boundary neighbour column
+            j = (ip[I_J] + 1) % nc
+            ip[I_J] = j
+            ip[I_SNEXT] += 1
+            tsh = (ip[I_SNEXT] - fp[F_F0] * nc) / (gd * nc)
+            key[N] = tsh if tsh > t else t
+            heap_update(N, heap, hpos, key)
+            acc[A_NSHIFT] += 1.0
+            delta = le_delta(t, fp)
+            top = nc - 1
+            for cz in range(nc):
+                for cx in range(nc):
+                    ct = cx + nc * (top + nc * cz)
+                    i = head[ct]
+                    while i >= 0:
+                        ti = tcol[i]
+                        nb = gather_block(0, cx - j - 2, 1, cz - 1, 3, nc, buf, 0)
+                        scan_list(i, buf, nb, t, delta, pos, vel, tloc, head, nxt, tcol, pcol,
+                                  ccol, count, heap, hpos, key, L, gdL)
+                        if tcol[i] < ti and tcol[i] < key[i]:
+                            key[i] = tcol[i]
+                            heap_update(i, heap, hpos, key)
+                        i = nxt[i]
+            continue
+        if tcell[e] <= tcol[e]:
+            # ---------------- cell crossing (and Lees–Edwards re-imaging at the y edges)
+            i = e
+            acc[A_NCROSS] += 1.0
+            stream(i, t, pos, vel, tloc, gd, acc)
+            d = dcell[i]
+            c = cell[i]
+            cx = c % nc
+            cy = (c // nc) % nc
+            cz = c // (nc * nc)
+            full = False
+            if d == 0:
+                cx += 1
+                if cx == nc:
+                    cx = 0
+                    pos[i, 0] = 0.0
+                else:
+                    pos[i, 0] = cx * ell
+            elif d == 1:
+                pos[i, 0] = cx * ell
+                cx -= 1
+                if cx < 0:
+                    cx = nc - 1
+                    pos[i, 0] = L
+            elif d == 4:
+                cz += 1
+                if cz == nc:
+                    cz = 0
+                    pos[i, 2] = 0.0
+                else:
+                    pos[i, 2] = cz * ell
+            elif d == 5:
+                pos[i, 2] = cz * ell
+                cz -= 1
+                if cz < 0:
+                    cz = nc - 1
+                    pos[i, 2] = L
+            elif d == 2:
+                cy += 1
+                if cy == nc:               # leaves through y = L, re-enters at y = 0
+                    cy = 0
+                    pos[i, 1] = 0.0
+                    x = pos[i, 0] - le_delta(t, fp)
+                    if x < 0.0:
+                        x += L
+                    if x >= L:
+                        x -= L
+                    pos[i, 0] = x
+                    vel[i, 0] -= gdL
+                    cx = min(max(int(x / ell), 0), nc - 1)
+                    full = True
+                else:
+                    pos[i, 1] = cy * ell
+            else:
+                pos[i, 1] = cy * ell
+                cy -= 1
+                if cy < 0:                 # leaves through y = 0, re-enters at y = L
+                    cy = nc - 1
+                    pos[i, 1] = L
+                    x = pos[i, 0] + le_delta(t, fp)
+                    if x >= L:
+                        x -= L
+                    if x < 0.0:
+                        x += L
+                    pos[i, 0] = x
+                    vel[i, 0] += gdL
+                    cx = min(max(int(x / ell), 0), nc - 1)
+                    full = True
+            cell_remove(i, cell, head, nxt, prv)
+            cell_insert(i, cx + nc * (cy + nc * cz), cell, head, nxt, prv)
+            tc, dc = crossing_time(i, t, pos, vel, cell, ell, nc)
+            tcell[i] = tc
+            dcell[i] = dc
+            delta = le_delta(t, fp) if sheared else 0.0
+            if full:
+                nb = gather_all(cell[i], nc, j, buf)
+            else:
+                nb = gather_new(cell[i], d, nc, j, buf)
+            scan_list(i, buf, nb, t, delta, pos, vel, tloc, head, nxt, tcol, pcol, ccol, count,
+                      heap, hpos, key, L, gdL)
+            key[i] = min(tcol[i], tcell[i])
+            heap_update(i, heap, hpos, key)
+            continue
+        # ---------------- collision candidate
+        i = e
+        k = pcol[i]
+        delta = le_delta(t, fp) if sheared else 0.0
+        if count[k] != ccol[i]:
+            # stale: the partner collided since; predict i afresh
+            acc[A_NINVALID] += 1.0
+            tcol[i] = INF
+            scan_all(i, t, delta, pos, vel, tloc, cell, head, nxt, tcol, pcol, ccol, count, heap,
+                     hpos, key, L, gdL, nc, j, buf)
+            key[i] = min(tcol[i], tcell[i])
+            heap_update(i, heap, hpos, key)
+            continue
+        stream(i, t, pos, vel, tloc, gd, acc)
+        stream(k, t, pos, vel, tloc, gd, acc)
+        le_image(i, k, delta, pos, vel, L, gdL, img)
+        rx = img[0]
+        ry = img[1]
+        rz = img[2]
+        r = math.sqrt(rx * rx + ry * ry + rz * rz)
+        nx_ = rx / r
+        ny_ = ry / r
+        nz_ = rz / r
+        vn = img[3] * nx_ + img[4] * ny_ + img[5] * nz_   # (v_i - v_k) . k_hat, < 0 approaching
+        if vn < 0.0:
+            imp = -vn
+            ee = e_step(imp, e1, e2, vc)
+            J = -0.5 * (1.0 + ee) * vn
+            vel[i, 0] += J * nx_
+            vel[i, 1] += J * ny_
+            vel[i, 2] += J * nz_
+            vel[k, 0] -= J * nx_
+            vel[k, 1] -= J * ny_
+            vel[k, 2] -= J * nz_
+            # virial: m dv_i (x) r_ik, dv_i = J k_hat
+            acc[A_CXX] += J * nx_ * rx
+            acc[A_CYY] += J * ny_ * ry
+            acc[A_CZZ] += J * nz_ * rz
+            acc[A_CXY] += J * nx_ * ry
+            acc[A_ELOST] += 0.25 * (1.0 - ee * ee) * vn * vn
+            acc[A_NCOLL] += 1.0
+            if imp > vc:
+                acc[A_NABOVE] += 1.0
+            ncoll += 1
+            ip[I_NCOLL] += 1
+            nl = ip[I_NLOG]
+            if nl < ip[I_LOGCAP]:
+                logbuf[nl, 0] = t + fp[F_TEPOCH]
+                logbuf[nl, 1] = i
+                logbuf[nl, 2] = k
+                logbuf[nl, 3] = imp
+                ip[I_NLOG] = nl + 1
+            count[i] += 1
+            count[k] += 1
+            collapse = False
+            for q in (i, k):
+                if t - lastt[q] < COLLAPSE_DT:
+                    rapid[q] += 1
+                    if rapid[q] > COLLAPSE_N:
+                        collapse = True
+                else:
+                    rapid[q] = 0
+                lastt[q] = t
+            if collapse:
+                ip[I_BAD] = i
+                return ST_COLLAPSE
+        else:
+            ip[I_BAD] += 0   # grazing/round-off: nothing to do, just re-predict both
+        tcol[i] = INF
+        tcol[k] = INF
+        tc, dc = crossing_time(i, t, pos, vel, cell, ell, nc)
+        tcell[i] = tc
+        dcell[i] = dc
+        tc, dc = crossing_time(k, t, pos, vel, cell, ell, nc)
+        tcell[k] = tc
+        dcell[k] = dc
+        scan_all(i, t, delta, pos, vel, tloc, cell, head, nxt, tcol, pcol, ccol, count, heap,
+                 hpos, key, L, gdL, nc, j, buf)
+        scan_all(k, t, delta, pos, vel, tloc, cell, head, nxt, tcol, pcol, ccol, count, heap,
+                 hpos, key, L, gdL, nc, j, buf)
+        key[i] = min(tcol[i], tcell[i])
+        heap_update(i, heap, hpos, key)
+        key[k] = min(tcol[k], tcell[k])
+        heap_update(k, heap, hpos, key)
+
+
+# --------------------------------------------------------------------------- setup / sync
+@njit(cache=True)
+def build_cells(pos, cell, head, nxt, prv, ell, nc):
+    head[:] = -1
+    for i in range(pos.shape[0]):
+        cell_insert(i, cell_of(pos[i, 0], pos[i, 1], pos[i, 2], ell, nc), cell, head, nxt, prv)
+
+
+@njit(cache=True)
+def predict_all(pos, vel, tloc, cell, head, nxt, tcol, pcol, ccol, tcell, dcell, count, heap,
+                hpos, key, fp, ip, t):
+    """Fresh calendar at time t (all particles at t): crossings, all pair candidates, heap."""
+    N = ip[I_N]
+    nc = ip[I_NC]
+    L = fp[F_L]
+    gd = fp[F_GD]
+    sheared = gd != 0.0
+    j = ip[I_J] if sheared else -1
+    delta = le_delta(t, fp) if sheared else 0.0
+    buf = np.empty(64, np.int64)
+    for i in range(N):
+        tcol[i] = INF
+        tc, dc = crossing_time(i, t, pos, vel, cell, fp[F_ELL], nc)
+        tcell[i] = tc
+        dcell[i] = dc
+        key[i] = INF
+    if sheared:
+        tsh = (ip[I_SNEXT] - fp[F_F0] * nc) / (gd * nc)
+        key[N] = tsh if tsh > t else t
+    else:
+        key[N] = INF
+    heap_build(heap, hpos, key)
+    for i in range(N):
+        scan_all(i, t, delta, pos, vel, tloc, cell, head, nxt, tcol, pcol, ccol, count, heap,
+                 hpos, key, L, fp[F_GDL], nc, j, buf)
+    for i in range(N):
+        key[i] = min(tcol[i], tcell[i])
+    heap_build(heap, hpos, key)
+
+
+@njit(cache=True)
+def sync_all(pos, vel, tloc, gd, acc, t):
+    """Stream every particle to time t."""
+    for i in range(pos.shape[0]):
+        stream(i, t, pos, vel, tloc, gd, acc)
+
+
+@njit(cache=True)
+def rebase(tloc, tcol, tcell, key, lastt, t):
+    """Shift the epoch: every stored time -= t (order-preserving: rounding is monotone)."""
+    for i in range(tloc.shape[0]):
+        tloc[i] -= t
+        tcol[i] -= t
+        tcell[i] -= t
+        lastt[i] -= t
+    for i in range(key.shape[0]):
+        key[i] -= t
+
+
+@njit(cache=True)
+def min_pair_distance(pos, L, delta):
+    """Smallest centre distance over all pairs, Lees–Edwards minimum image, O(N^2) (for tests)."""
+    N = pos.shape[0]
+    best = INF
+    half = 0.5 * L
+    for i in range(N):
+        for k in range(i + 1, N):
+            dx = pos[k, 0] - pos[i, 0]
+            dy = pos[k, 1] - pos[i, 1]
+            dz = pos[k, 2] - pos[i, 2]
+            if dy > half:
+                dy -= L
+                dx -= delta
+            elif dy < -half:
+                dy += L
+                dx += delta
+            dx -= L * np.rint(dx / L)
+            dz -= L * np.rint(dz / L)
+            r2 = dx * dx + dy * dy + dz * dz
+            if r2 < best:
+                best = r2
+    return math.sqrt(best)
+
+
+@njit(cache=True)
+def insert_random(cand, L, pos, n_have, min_dist):
+    """Random sequential insertion of non-overlapping spheres (plain periodic box).
+
+    Tries candidates cand[m] in order, keeps those farther than min_dist from all kept ones
+    (checked with a cell grid), fills pos from index n_have. Returns the new count.
+    """
+    N = pos.shape[0]
+    nc = max(int(L / min_dist), 1)
+    ell = L / nc
+    head = -np.ones(nc * nc * nc, np.int64)
+    nxt = -np.ones(N, np.int64)
+    for i in range(n_have):
+        c = cell_of(pos[i, 0], pos[i, 1], pos[i, 2], ell, nc)
+        nxt[i] = head[c]
+        head[c] = i
+    n = n_have
+    md2 = min_dist * min_dist
+    for m in range(cand.shape[0]):
+        if n >= N:
+            break
+        x = cand[m, 0]
+        y = cand[m, 1]
+        z = cand[m, 2]
+        c = cell_of(x, y, z, ell, nc)
+        cx = c % nc
+        cy = (c // nc) % nc
+        cz = c // (nc * nc)
+        ok = True
+        for ddx in range(-1, 2):
+            if not ok:
+                break
+            for ddy in range(-1, 2):
+                if not ok:
+                    break
+                for ddz in range(-1, 2):
+                    cc = wrapc(cx + ddx, nc) + nc * (wrapc(cy + ddy, nc) + nc * wrapc(cz + ddz, nc))
+                    k = head[cc]
+                    while k >= 0:
+                        dx = pos[k, 0] - x
+                        dy = pos[k, 1] - y
+                        dz = pos[k, 2] - z
+                        dx -= L * np.rint(dx / L)
+                        dy -= L * np.rint(dy / L)
+                        dz -= L * np.rint(dz / L)
+                        if dx * dx + dy * dy + dz * dz < md2:
+                            ok = False
+                            break
+                        k = nxt[k]
+                    if not ok:
+                        break
+        if ok:
+            pos[n, 0] = x
+            pos[n, 1] = y
+            pos[n, 2] = z
+            nxt[n] = head[c]
+            head[c] = n
+            n += 1
+    return n
+
+
+@njit(cache=True)
+def y_profile(pos, vel, gd, L, nbins, counts, vxsum):
+    """Histogram of particles and of the peculiar V_x along y (all particles at the same time)."""
+    for i in range(pos.shape[0]):
+        y = pos[i, 1]
+        y -= L * math.floor(y / L)
+        b = int(y / L * nbins)
+        if b >= nbins:
+            b = nbins - 1
+        counts[b] += 1.0
+        vxsum[b] += vel[i, 0] - gd * y

@@ -1,0 +1,398 @@
+"""One steady-shear EDMD run: :func:`run_shear` -> :class:`granshear.simresult.ShearRunResult`.
+
+The run is split into samples of fixed simulated duration ``sample_dt`` (about N/4 collisions at
+T_init). Each sample holds *exact time averages* over its interval: the kinetic stress
+m <V_a V_b> is integrated analytically along every free flight (peculiar V_x changes linearly in
+time under shear), the collisional stress is the virial sum over the sample's collisions
+sum m dv_i (x) r_ij / (V dt). So T, dT, P_xy of a sample are not snapshots. At every sample end the
+density and mean peculiar velocity profiles along y are histogrammed (snapshots).
+
+Steady part: MSER-5 (:func:`granshear.stats.detect_transient`) on the T, eta and dT series; error
+bars: Flyvbjerg–Petersen blocking (:func:`granshear.stats.blocking_sem`), falling back to the larger
+of it and a 20-block estimate (flagged) when no plateau is found — the same rule as the DSMC engine.
+"""
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from granshear.progress import Progress
+from granshear.restitution import StepRestitution, check_positive
+from granshear.simresult import ShearRunResult
+from granshear.stats import block_average, blocking_sem, detect_transient, drift_z
+
+from . import kernels as K
+from .system import System, chi_cs, enskog_collision_frequency
+
+_ALLOWED_EXTRA = ("cell_size", "sample_dt", "n_bins", "log_every", "keep_series", "progress_desc",
+                  "max_samples")
+MAX_PARTICLES = 10_000_000
+MAX_CPP = 1e9
+
+
+# ============================================================================ validation
+def _check_number(name, value, lo, hi, lo_open=False, allowed=""):
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number in {allowed}, got {value!r}") from None
+    ok = np.isfinite(v) and (v > lo if lo_open else v >= lo) and v <= hi
+    if not ok:
+        raise ValueError(f"{name} must be finite and in {allowed}, got {value!r}")
+    return v
+
+
+def check_args(e1, e2, gamma_dot, n_particles, collisions_per_particle, phi, T_init, seed):
+    law = StepRestitution(e1, e2)
+    if isinstance(n_particles, bool) or not isinstance(n_particles, (int, np.integer)):
+        if not (isinstance(n_particles, float) and float(n_particles).is_integer()):
+            raise ValueError(f"n_particles must be an integer in [2, {MAX_PARTICLES}], "
+                             f"got {n_particles!r}")
+    N = int(n_particles)
+    if not (2 <= N <= MAX_PARTICLES):
+        raise ValueError(f"n_particles must be in [2, {MAX_PARTICLES}], got {n_particles!r}")
+    phi = _check_number("phi", phi, 0.0, 0.3, lo_open=True, allowed="(0, 0.3]")
+    gamma_dot = _check_number("gamma_dot", gamma_dot, 0.0, 1e6, allowed="[0, 1e6]")
+    cpp = _check_number("collisions_per_particle", collisions_per_particle, 0.0, MAX_CPP,
+                        lo_open=True, allowed=f"(0, {MAX_CPP:g}]")
+    if T_init is not None:
+        T_init = _check_number("T_init", T_init, 0.0, 1e12, lo_open=True, allowed="(0, 1e12]")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or int(seed) < 0:
+        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+    L = (N * math.pi / 6.0 / phi) ** (1.0 / 3.0)
+    if L < 5.0:
+        nmin = math.ceil(125.0 * 6.0 * phi / math.pi)
+        raise ValueError(f"n_particles must be >= {nmin} at phi={phi}: the box side "
+                         f"L = {L:.3g} d is below the 5 d the sheared cell lists need")
+    budget = int(round(N * cpp))
+    if budget < 1:
+        raise ValueError(f"collisions_per_particle={collisions_per_particle!r} gives no collision "
+                         f"for n_particles={N}")
+    return law, N, cpp, phi, gamma_dot, T_init, int(seed), budget
+
+
+def grad_temperatures(e1, e2, gamma_dot, phi):
+    """Grad's steady temperatures at gamma_dot (sorted), from granshear.theory."""
+    try:
+        from granshear import theory
+    except ImportError:  # pragma: no cover - theory is part of the package now
+        # TODO: remove once theory is guaranteed: Bagnold T for e1 (low-shear branch)
+        e = e1
+        n = 6.0 * phi / math.pi
+        return np.array([5 * (2 + e) / (12 * math.pi * (1 - e) * (1 + e) ** 2 * (3 - e) ** 2)
+                         * gamma_dot ** 2 / n ** 2])
+    return np.asarray(theory.temperatures_at(e1, e2, gamma_dot, phi), dtype=float)
+
+
+# ============================================================================ analysis
+def _mean_err(x, flags, name):
+    x = np.asarray(x, dtype=float)
+    if x.size < 32:
+        flags.append(f"too_few_samples:{name}")
+        if x.size >= 4:
+            return float(np.mean(x)), float(block_average(x, min(x.size, 20) // 2 * 2 or 2).sem)
+        return (float(np.mean(x)) if x.size else math.nan), math.nan
+    sem, ok = blocking_sem(x)
+    if not ok:
+        sem = max(sem, block_average(x, 20).sem)
+        flags.append(f"error_not_converged:{name}")
+    return float(np.mean(x)), float(sem)
+
+
+def _ratio_err(num, den, flags, name):
+    num = np.asarray(num, dtype=float)
+    den = np.asarray(den, dtype=float)
+    r = float(num.sum() / den.sum()) if den.sum() > 0 else math.nan
+    good = den > 0
+    _, err = _mean_err(num[good] / den[good], flags, name)
+    return r, err
+
+
+def analyse(series: dict, N: int, V: float, gamma_dot: float, flags: list) -> dict:
+    """Steady-state averages and error bars from the per-sample series."""
+    dt = series["dt"]
+    T = series["T"]
+    n = N / V
+    Pk = series["Pk"]          # (ns, 4): xx yy zz xy, kinetic
+    Pc = series["Pc"]          # collisional
+    P = Pk + Pc
+    dT = (Pk[:, 0] - Pk[:, 1]) / n
+    pxy = P[:, 3]
+    eta = -pxy / gamma_dot if gamma_dot > 0 else np.zeros_like(pxy)
+    res = {}
+    steady = True
+    starts = []
+    names = (("T", T), ("eta", eta), ("dT", dT)) if gamma_dot > 0 else (("T", T),)
+    for name, x in names:
+        i0, ok = detect_transient(x)
+        starts.append(i0)
+        if not ok:
+            steady = False
+            flags.append(f"not_steady:{name}")
+    i0 = max(starts)
+    sl = slice(i0, None)
+    for name, x in (("T", T), ("dT", dT), ("eta", eta), ("P_xy", pxy),
+                    ("P_xy_kinetic", Pk[:, 3]), ("P_xy_collisional", Pc[:, 3]),
+                    ("P_yy_minus_P_zz", P[:, 1] - P[:, 2]),
+                    ("P_yy_minus_P_zz_kinetic", Pk[:, 1] - Pk[:, 2]),
+                    ("dT_total", (P[:, 0] - P[:, 1]) / n)):
+        res[name], res[name + "_err"] = _mean_err(x[sl], flags, name)
+    if T[sl].size >= 20:
+        dz = drift_z(T[sl])
+        res["drift_z_T"] = dz
+        if dz > 4.0:
+            steady = False
+            flags.append(f"drift:T(z={dz:.1f})")
+    res["collision_frequency"], res["collision_frequency_err"] = _ratio_err(
+        2.0 * series["n_coll"][sl] / N, dt[sl], flags, "collision_frequency")
+    res["fraction_above"], res["fraction_above_err"] = _ratio_err(
+        series["n_above"][sl], series["n_coll"][sl], flags, "fraction_above")
+    res["zeta"], res["zeta_err"] = _ratio_err(
+        series["e_lost"][sl], 1.5 * N * T[sl] * dt[sl], flags, "zeta")
+    res["i0"] = i0
+    res["steady"] = steady and T[sl].size >= 32
+    res["t_transient"] = float(np.sum(dt[:i0]))
+    res["n_collisions_steady"] = int(series["n_coll"][sl].sum())
+    return res
+
+
+def homogeneity(counts, vxsum, N, T, flags, zmax=5.0):
+    """Density and mean-velocity profiles along y over the steady samples; flag if not uniform.
+
+    counts, vxsum: (n_samples, n_bins). Returns (homogeneous, profile dict).
+    """
+    ns, nb = counts.shape
+    expect = N / nb
+    dens = counts / expect                                   # relative density per bin
+    with np.errstate(invalid="ignore", divide="ignore"):
+        u = np.where(counts > 0, vxsum / np.maximum(counts, 1), 0.0)  # mean peculiar V_x
+    prof = {"n_bins": nb, "y_centres_over_L": ((np.arange(nb) + 0.5) / nb).tolist()}
+    if ns < 20:
+        flags.append("homogeneity:too_few_samples")
+        prof.update(density=dens.mean(axis=0).tolist() if ns else [], u_peculiar=[])
+        return None, prof
+    dm, de, um, ue = [], [], [], []
+    for b in range(nb):
+        m, s = _mean_err(dens[:, b], [], "d")
+        dm.append(m)
+        de.append(s)
+        m, s = _mean_err(u[:, b], [], "u")
+        um.append(m)
+        ue.append(s)
+    dm, de, um, ue = map(np.asarray, (dm, de, um, ue))
+    zd = np.abs(dm - 1.0) / np.where(de > 0, de, np.inf)
+    zu = np.abs(um) / np.where(ue > 0, ue, np.inf)
+    prof.update(density=dm.tolist(), density_err=de.tolist(), u_peculiar=um.tolist(),
+                u_peculiar_err=ue.tolist(), z_density_max=float(zd.max()),
+                z_velocity_max=float(zu.max()),
+                u_peculiar_over_sqrtT_max=float(np.abs(um).max() / math.sqrt(max(T, 1e-300))))
+    ok = bool(zd.max() <= zmax and zu.max() <= zmax)
+    if not ok:
+        flags.append(f"inhomogeneous(z_density={zd.max():.1f}, z_velocity={zu.max():.1f})")
+    return ok, prof
+
+
+# ============================================================================ public
+def run_shear(e1, e2, gamma_dot, *, n_particles, collisions_per_particle, phi=0.01, T_init=None,
+              seed=0, **extra) -> ShearRunResult:
+    """Event-driven MD of N hard spheres under Lees–Edwards shear with the step restitution law.
+
+    Parameters (reduced units m = d = v_c = 1, see :mod:`granshear`)
+    ----------
+    e1, e2 : restitution below / above v_c, each in (0, 1]
+    gamma_dot : shear rate in [0, 1e6]
+    n_particles : N in [2, 1e7] (and a box side >= 5 d)
+    collisions_per_particle : the run makes N * collisions_per_particle collisions in total,
+        transient included
+    phi : volume fraction in (0, 0.3]
+    T_init : initial temperature of the Maxwellian peculiar velocities; None -> Grad's steady T
+        at gamma_dot when unique, otherwise ValueError (choose a branch)
+    seed : non-negative int; same seed -> same result bit for bit
+    extra keywords: cell_size (target cell side in d), sample_dt (time per sample), n_bins (y
+        profile bins), log_every (s), keep_series (put the per-sample series in extra),
+        progress_desc, max_samples
+
+    Raises InelasticCollapseError (a RuntimeError) when the event rate diverges.
+    """
+    bad = sorted(set(extra) - set(_ALLOWED_EXTRA))
+    if bad:
+        raise ValueError(f"unknown keyword(s) {bad} for edmd.run_shear; allowed: "
+                         f"{list(_ALLOWED_EXTRA)}")
+    law, N, cpp, phi, gamma_dot, T_init, seed, budget = check_args(
+        e1, e2, gamma_dot, n_particles, collisions_per_particle, phi, T_init, seed)
+    log_every = check_positive("log_every", extra.get("log_every", 10.0))
+    cell_size = extra.get("cell_size", None)
+    if cell_size is not None:
+        cell_size = _check_number("cell_size", cell_size, 1.0, 1e6, allowed="[1, 1e6]")
+    n_bins = extra.get("n_bins", None)
+    if n_bins is None:
+        n_bins = int(max(4, min(16, N // 50)))
+    n_bins = int(_check_number("n_bins", n_bins, 1, 1000, allowed="[1, 1000]"))
+    max_samples = int(_check_number("max_samples", extra.get("max_samples", 2_000_000), 10, 1e8,
+                                    allowed="[10, 1e8]"))
+    flags: list[str] = []
+    T_grad = None
+    if T_init is None:
+        if law.is_elastic:
+            raise ValueError("T_init is required for an elastic gas (e1 = e2 = 1): it has no "
+                             "steady temperature under shear")
+        if gamma_dot == 0.0:
+            raise ValueError("T_init is required when gamma_dot = 0 (a cooling gas has no "
+                             "steady temperature)")
+        roots = grad_temperatures(law.e1, law.e2, gamma_dot, phi)
+        if roots.size != 1:
+            raise ValueError(f"T_init=None is ambiguous: gamma_dot={gamma_dot} lies in the "
+                             f"bistable window of (e1, e2)=({law.e1}, {law.e2}); Grad's T = "
+                             f"{', '.join(f'{r:.6g}' for r in roots)}; pass T_init (e.g. one "
+                             f"of these) to choose a branch")
+        T_init = float(roots[0])
+        T_grad = T_init
+    sample_dt = extra.get("sample_dt", None)
+    if sample_dt is None:
+        sample_dt = 0.5 / enskog_collision_frequency(T_init, phi)
+    sample_dt = _check_number("sample_dt", sample_dt, 0.0, 1e12, lo_open=True,
+                              allowed="(0, 1e12]")
+
+    t0 = time.perf_counter()
+    sysm = System(N, phi=phi, gamma_dot=gamma_dot, e1=law.e1, e2=law.e2, T_init=T_init,
+                  seed=seed, cell_size=cell_size)
+    V = sysm.L ** 3
+    desc = extra.get("progress_desc") or (f"edmd e=({law.e1:g},{law.e2:g}) gd={gamma_dot:g} "
+                                          f"N={N}")
+    prog = Progress(budget, desc, unit="coll", log_every=log_every)
+    cap = 1024
+    S = np.zeros((cap, 16))        # per-sample: dt, acc[0:15]
+    prof_c = np.zeros((cap, n_bins))
+    prof_v = np.zeros((cap, n_bins))
+    ns = 0
+    idle = 0
+    stopped = None
+    n_events = 0.0
+    while sysm.n_collisions < budget:
+        st = sysm.advance(sample_dt, budget - sysm.n_collisions)
+        if st != K.ST_TSTOP:
+            break                        # budget reached inside this sample: drop the partial
+        sysm.sync(sample_dt)
+        a = sysm.read_acc()
+        n_events += a[K.A_NCOLL] + a[K.A_NCROSS] + a[K.A_NINVALID] + a[K.A_NSHIFT]
+        if ns >= cap:
+            cap *= 2
+            S = np.concatenate([S, np.zeros_like(S)])
+            prof_c = np.concatenate([prof_c, np.zeros_like(prof_c)])
+            prof_v = np.concatenate([prof_v, np.zeros_like(prof_v)])
+        S[ns, 0] = sample_dt
+        S[ns, 1:] = a[:15]
+        K.y_profile(sysm.pos, sysm.vel, gamma_dot, sysm.L, n_bins, prof_c[ns], prof_v[ns])
+        ns += 1
+        Tcur = (a[K.A_KXX] + a[K.A_KYY] + a[K.A_KZZ]) / (3.0 * N * sample_dt)
+        prog.update(sysm.n_collisions, T=float(Tcur), t=float(sysm.time))
+        idle = idle + 1 if a[K.A_NCOLL] == 0 else 0
+        if idle >= 1000:
+            stopped = "stalled:no_collisions_in_1000_samples"
+            break
+        if ns >= max_samples:
+            stopped = f"stopped:max_samples={max_samples}"
+            break
+    if st != K.ST_TSTOP:
+        sysm.sync()
+        a = sysm.read_acc()
+        n_events += a[K.A_NCOLL] + a[K.A_NCROSS] + a[K.A_NINVALID] + a[K.A_NSHIFT]
+    wall = time.perf_counter() - t0
+    if stopped:
+        flags.append(stopped)
+    S = S[:ns]
+    series = {
+        "dt": S[:, 0],
+        "T": (S[:, 1 + K.A_KXX] + S[:, 1 + K.A_KYY] + S[:, 1 + K.A_KZZ]) / (3.0 * N * S[:, 0]),
+        "Pk": S[:, 1 + np.array([K.A_KXX, K.A_KYY, K.A_KZZ, K.A_KXY])] / (V * S[:, :1]),
+        "Pc": S[:, 1 + np.array([K.A_CXX, K.A_CYY, K.A_CZZ, K.A_CXY])] / (V * S[:, :1]),
+        "n_coll": S[:, 1 + K.A_NCOLL],
+        "n_above": S[:, 1 + K.A_NABOVE],
+        "e_lost": S[:, 1 + K.A_ELOST],
+    }
+    res = ShearRunResult(engine="edmd", e1=law.e1, e2=law.e2, gamma_dot=gamma_dot, phi=phi,
+                         n_particles=N, seed=seed, T_init=T_init)
+    res.n_collisions = sysm.n_collisions
+    res.wall_seconds = wall
+    res.t_total = sysm.time
+    ex = dict(e1=law.e1, e2=law.e2, gamma_dot=gamma_dot, n_particles=N,
+              collisions_per_particle=cpp, phi=phi, T_init=T_init, seed=seed,
+              rng="numpy default_rng(seed): positions (random sequential insertion), "
+                  "then Maxwellian velocities",
+              box_L=sysm.L, n_cells_per_side=sysm.nc, cell_side=sysm.ell, sample_dt=sample_dt,
+              n_samples=ns, strain_total=float(sysm.strain),
+              collisions_per_second=res.n_collisions / max(wall, 1e-12),
+              events_per_collision=n_events / max(res.n_collisions, 1))
+    if T_grad is not None:
+        ex["T_grad_init"] = T_grad
+    if ns < 10:
+        flags.append(f"too_few_samples:{ns}")
+        res.flags = flags + ["not_steady"]
+        res.steady = False
+        if ns:
+            res.T = float(np.mean(series["T"]))
+        res.extra = ex
+        prog.close(T=res.T)
+        return res
+    an = analyse(series, N, V, gamma_dot, flags)
+    for k in ("T", "T_err", "dT", "dT_err", "eta", "eta_err", "P_xy", "P_xy_err",
+              "P_xy_kinetic", "P_xy_collisional", "P_yy_minus_P_zz", "P_yy_minus_P_zz_err",
+              "collision_frequency", "collision_frequency_err", "fraction_above",
+              "fraction_above_err", "zeta", "zeta_err", "t_transient", "n_collisions_steady"):
+        setattr(res, k, an[k])
+    if gamma_dot == 0.0:
+        res.eta = res.eta_err = math.nan
+    res.steady = bool(an["steady"])
+    if not res.steady:
+        flags.append("not_steady")
+    i0 = an["i0"]
+    hom, prof = homogeneity(prof_c[i0:ns], prof_v[i0:ns], N, res.T, flags)
+    res.homogeneous = hom
+    nd = N / V
+    chi = chi_cs(phi)
+    ex.update(
+        i_transient=i0, drift_z_T=an.get("drift_z_T", math.nan), profiles=prof,
+        P_xy_kinetic_err=an["P_xy_kinetic_err"],
+        P_xy_collisional_err=an["P_xy_collisional_err"],
+        P_yy_minus_P_zz_kinetic=an["P_yy_minus_P_zz_kinetic"],
+        P_yy_minus_P_zz_kinetic_err=an["P_yy_minus_P_zz_kinetic_err"],
+        dT_total=an["dT_total"], dT_total_err=an["dT_total_err"],
+        eta_kinetic=(-an["P_xy_kinetic"] / gamma_dot) if gamma_dot > 0 else math.nan,
+        n_density=nd, chi_cs=chi,
+        fraction_above_maxwell=math.exp(-1.0 / (4.0 * res.T)) if res.T > 0 else math.nan,
+        collision_frequency_enskog=enskog_collision_frequency(res.T, phi) if res.T > 0
+        else math.nan,
+        zeta_balance=(-2.0 * gamma_dot * res.P_xy / (3.0 * nd * res.T)) if res.T > 0
+        else math.nan,
+        series_summary=dict(T_first=float(series["T"][0]), T_last=float(series["T"][-1]),
+                            T_min=float(series["T"].min()), T_max=float(series["T"].max())),
+    )
+    if not law.is_elastic and res.T > 0:
+        try:
+            from granshear import theory
+            ex["zeta_theory_at_T"] = float(theory.zeta(law.e1, law.e2, res.T, phi))
+            ex["zeta_theory_at_T_chi"] = float(theory.zeta(law.e1, law.e2, res.T, phi, chi=chi))
+            if gamma_dot > 0:
+                for tag, c in (("grad", 1.0), ("grad_chi", chi)):
+                    roots = grad_temperatures(law.e1, law.e2, gamma_dot / c, phi)
+                    b = int(np.argmin(np.abs(np.log(roots / res.T))))
+                    g = theory.steady_state(law.e1, law.e2, float(roots[b]), phi, chi=c)
+                    ex[tag] = dict(chi=c, T=float(g.T), dT=float(g.dT), eta=float(g.eta),
+                                   P_xy=float(g.P_xy), zeta=float(g.zeta), nu=float(g.nu),
+                                   branch_index=b, n_branches=int(roots.size),
+                                   all_T=[float(r) for r in roots])
+                    for q in ("T", "dT", "eta"):
+                        gv = float(getattr(g, q))
+                        ex[f"ratio_{q}" + ("" if c == 1.0 else "_chi")] = getattr(res, q) / gv
+                        ex[f"ratio_{q}_err" + ("" if c == 1.0 else "_chi")] = \
+                            getattr(res, q + "_err") / gv
+        except (ImportError, RuntimeError, ValueError, FloatingPointError) as exc:
+            ex["theory_error"] = repr(exc)
+    if extra.get("keep_series", False):
+        ex["series"] = {k: (v.tolist()) for k, v in series.items()}
+    res.flags = flags
+    res.extra = ex
+    prog.close(T=res.T, collisions=res.n_collisions)
+    return res

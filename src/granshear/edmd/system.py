@@ -1,0 +1,319 @@
+"""The MD state and its low-level driver: :class:`System`.
+
+A System holds N hard spheres (m = d = 1) in a cubic periodic box of side L with Lees–Edwards
+boundaries in y at shear rate gamma_dot (flow x). It advances by chunks of events with the numba
+kernel :func:`granshear.edmd.kernels.run_events`; between chunks every particle is streamed to the
+common time, accumulators are read out and the clock is rebased to zero (so times never grow).
+
+Strain bookkeeping: the total strain gamma_dot * t is kept as ``strain_periods`` (a Python int: whole
+box periods) + ``f0`` (fraction in [0, 1) at the current epoch start); the LE offset is
+delta = L * frac(f0 + gamma_dot * t_epoch). Shifts are never accumulated.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from granshear.restitution import StepRestitution
+
+from . import kernels as K
+
+#: default target cell side in diameters (measured optimum at phi = 0.01, see benchmarks/bench_edmd.py)
+DEFAULT_CELL_SIZE = 4.0
+
+
+class InelasticCollapseError(RuntimeError):
+    """The event rate diverged: a particle collided > COLLAPSE_N times within COLLAPSE_DT each."""
+
+
+def box_side(n_particles: int, phi: float) -> float:
+    return (n_particles * math.pi / 6.0 / phi) ** (1.0 / 3.0)
+
+
+def chi_cs(phi: float) -> float:
+    """Carnahan–Starling contact value of the pair correlation, (1 - phi/2)/(1 - phi)^3."""
+    return (1.0 - 0.5 * phi) / (1.0 - phi) ** 3
+
+
+def enskog_collision_frequency(T: float, phi: float) -> float:
+    """Collisions per particle per unit time of an equilibrium hard-sphere gas: 4 n chi sqrt(pi T)."""
+    n = 6.0 * phi / math.pi
+    return 4.0 * n * chi_cs(phi) * math.sqrt(math.pi * T)
+
+
+class System:
+    """N hard spheres under Lees–Edwards shear; elastic or with the step restitution law.
+
+    Parameters
+    ----------
+    n_particles, phi : box of side L = (N pi / 6 / phi)^(1/3)
+    gamma_dot        : shear rate (0: plain periodic box)
+    e1, e2           : restitution law, built as ``StepRestitution(e1, e2)``
+    T_init           : temperature of the initial Maxwellian peculiar velocities (exactly rescaled)
+    seed             : seed of the numpy Generator (positions, then velocities)
+    cell_size        : target cell side in d (nc = floor(L / cell_size) cells per side, >= 5)
+    strain           : initial strain as float, or (periods:int, fraction:float)
+    positions, velocities : optional explicit state (lab-frame velocities); skips the random set-up
+    log_collisions   : capacity of the collision log (t, i, k, v_n), 0 = off
+    """
+
+    def __init__(self, n_particles: int, phi: float = 0.01, gamma_dot: float = 0.0,
+                 e1: float = 1.0, e2: float = 1.0, T_init: float = 1.0, seed: int = 0,
+                 cell_size: float | None = None, strain=0.0, positions=None, velocities=None,
+                 box: float | None = None, log_collisions: int = 0):
+        self.law = StepRestitution(e1, e2)
+        N = int(n_particles)
+        if N < 2:
+            raise ValueError(f"n_particles must be >= 2, got {n_particles!r}")
+        self.N = N
+        self.phi = float(phi)
+        self.L = float(box) if box is not None else box_side(N, self.phi)
+        if box is not None:
+            self.phi = N * math.pi / 6.0 / self.L ** 3
+        self.gamma_dot = float(gamma_dot)
+        L = self.L
+        if L < 5.0:
+            raise ValueError(f"box side L = {L:.3g} d is below the 5 d the cell lists need; "
+                             f"use more particles (n_particles = {N}) or a lower phi")
+        target = DEFAULT_CELL_SIZE if cell_size is None else float(cell_size)
+        if not (target >= 1.0):
+            raise ValueError(f"cell_size must be >= 1 (in diameters), got {cell_size!r}")
+        nc = max(5, int(L / target))
+        nc = min(nc, int(L))            # cells may not be smaller than d
+        self.nc = nc
+        self.ell = L / nc
+        self.seed = seed
+        rng = np.random.default_rng(seed)
+
+        if isinstance(strain, tuple):
+            periods, frac = int(strain[0]), float(strain[1])
+        else:
+            periods = int(math.floor(strain))
+            frac = float(strain) - periods
+        extra = math.floor(frac)
+        self.strain_periods = periods + int(extra)
+        f0 = frac - extra
+
+        # ---- state
+        if positions is None:
+            pos = self._random_positions(rng)
+        else:
+            pos = np.array(positions, dtype=np.float64).reshape(N, 3)
+            pos[:, 1] -= L * np.floor(pos[:, 1] / L)
+            pos[:, 0] -= L * np.floor(pos[:, 0] / L)
+            pos[:, 2] -= L * np.floor(pos[:, 2] / L)
+        if velocities is None:
+            V = rng.standard_normal((N, 3))
+            V -= V.mean(axis=0)
+            T0 = float(np.sum(V * V)) / (3.0 * N)
+            V *= math.sqrt(float(T_init) / T0)
+            vel = V.copy()
+            vel[:, 0] += self.gamma_dot * pos[:, 1]
+        else:
+            vel = np.array(velocities, dtype=np.float64).reshape(N, 3)
+        self.pos = np.ascontiguousarray(pos)
+        self.vel = np.ascontiguousarray(vel)
+        self.tloc = np.zeros(N)
+        self.cell = np.zeros(N, np.int64)
+        self.head = -np.ones(nc ** 3, np.int64)
+        self.nxt = -np.ones(N, np.int64)
+        self.prv = -np.ones(N, np.int64)
+        self.tcol = np.full(N, np.inf)
+        self.pcol = np.zeros(N, np.int64)
+        self.ccol = np.zeros(N, np.int64)
+        self.tcell = np.full(N, np.inf)
+        self.dcell = np.zeros(N, np.int64)
+        self.count = np.zeros(N, np.int64)
+        self.heap = np.arange(N + 1, dtype=np.int64)
+        self.hpos = np.arange(N + 1, dtype=np.int64)
+        self.key = np.full(N + 1, np.inf)
+        self.lastt = np.full(N, -np.inf)
+        self.rapid = np.zeros(N, np.int64)
+        self.fp = np.zeros(K.N_FP)
+        self.ip = np.zeros(K.N_IP, np.int64)
+        self.acc = np.zeros(K.N_ACC)
+        self.logbuf = np.zeros((max(int(log_collisions), 1), 4))
+        fp, ip = self.fp, self.ip
+        fp[K.F_L] = L
+        fp[K.F_ELL] = self.ell
+        fp[K.F_GD] = self.gamma_dot
+        fp[K.F_F0] = f0
+        fp[K.F_E1], fp[K.F_E2], fp[K.F_VC] = self.law.params
+        fp[K.F_GDL] = self.gamma_dot * L
+        ip[K.I_N] = N
+        ip[K.I_NC] = nc
+        jc = min(int(math.floor(f0 * nc)), nc - 1)
+        ip[K.I_J] = jc
+        ip[K.I_SNEXT] = jc + 1
+        ip[K.I_LOGCAP] = int(log_collisions)
+        self.t_epoch = 0.0          # absolute time at the current epoch start
+        K.build_cells(self.pos, self.cell, self.head, self.nxt, self.prv, self.ell, nc)
+        self._predict_all()
+
+    # ------------------------------------------------------------------ set-up helpers
+    def _random_positions(self, rng):
+        N, L = self.N, self.L
+        pos = np.zeros((N, 3))
+        n = 0
+        for _ in range(1000):
+            cand = rng.random((max(4 * (N - n), 64), 3)) * L
+            n = K.insert_random(cand, L, pos, n, 1.0)
+            if n >= N:
+                return pos
+        raise RuntimeError(f"could not place {N} non-overlapping spheres at phi={self.phi}")
+
+    def _predict_all(self):
+        K.predict_all(self.pos, self.vel, self.tloc, self.cell, self.head, self.nxt, self.tcol,
+                      self.pcol, self.ccol, self.tcell, self.dcell, self.count, self.heap,
+                      self.hpos, self.key, self.fp, self.ip, 0.0)
+
+    # ------------------------------------------------------------------ driving
+    def advance(self, t_stop: float, max_coll: int, max_events: int = 2 ** 62) -> int:
+        """Run events until epoch time t_stop or max_coll collisions; no sync. Returns status."""
+        st = K.run_events(self.pos, self.vel, self.tloc, self.cell, self.head, self.nxt, self.prv,
+                          self.tcol, self.pcol, self.ccol, self.tcell, self.dcell, self.count,
+                          self.heap, self.hpos, self.key, self.lastt, self.rapid, self.fp,
+                          self.ip, self.acc, self.logbuf, float(t_stop), int(max_coll),
+                          int(max_events))
+        if st == K.ST_COLLAPSE:
+            i = int(self.ip[K.I_BAD])
+            raise InelasticCollapseError(
+                f"inelastic collapse: particle {i} collided more than {K.COLLAPSE_N} times in a "
+                f"row with less than {K.COLLAPSE_DT:g} time units between collisions "
+                f"(t = {self.time:.6g}, {self.n_collisions} collisions); the event rate diverges, "
+                f"the run is stopped (use a larger restitution coefficient)")
+        return st
+
+    def sync(self, t: float | None = None) -> float:
+        """Stream all particles to epoch time t (default: the last event), then rebase the clock.
+
+        Returns the epoch duration that ended. Kinetic integrals up to t are in ``acc``.
+        """
+        if t is None:
+            t = float(self.fp[K.F_TNOW])
+            t = max(t, float(self.tloc.max()))
+        K.sync_all(self.pos, self.vel, self.tloc, self.gamma_dot, self.acc, t)
+        K.rebase(self.tloc, self.tcol, self.tcell, self.key, self.lastt, t)
+        f = self.fp[K.F_F0] + self.gamma_dot * t
+        fl = math.floor(f)
+        self.fp[K.F_F0] = f - fl
+        self.strain_periods += int(fl)
+        self.ip[K.I_SNEXT] -= int(fl) * self.nc
+        if self.gamma_dot != 0.0:
+            nc = self.nc
+            tsh = (self.ip[K.I_SNEXT] - self.fp[K.F_F0] * nc) / (self.gamma_dot * nc)
+            self.key[self.N] = max(tsh, 0.0)
+            K.heap_update(self.N, self.heap, self.hpos, self.key)
+        self.fp[K.F_TNOW] = 0.0
+        self.t_epoch += t
+        self.fp[K.F_TEPOCH] = self.t_epoch
+        return t
+
+    def read_acc(self) -> np.ndarray:
+        """Return and reset the accumulators (see kernels.A_*)."""
+        a = self.acc.copy()
+        self.acc[:] = 0.0
+        return a
+
+    def chunk_dt(self) -> float:
+        """A time interval of about N/2 collisions at the current temperature."""
+        T = max(self.temperature(), 1e-300)
+        return 1.0 / enskog_collision_frequency(T, self.phi)
+
+    def run(self, n_collisions: int | None = None, t: float | None = None) -> "System":
+        """Advance by n_collisions collisions or by time t (whichever given; both: first reached).
+
+        Ends synced (all particles at the common current time).
+        """
+        if n_collisions is None and t is None:
+            raise ValueError("give n_collisions or t")
+        target = self.n_collisions + (int(n_collisions) if n_collisions is not None else 2 ** 62)
+        t_end = self.time + (float(t) if t is not None else math.inf)
+        while self.n_collisions < target:
+            dt = min(self.chunk_dt(), t_end - self.time)
+            st = self.advance(dt, target - self.n_collisions)
+            if st == K.ST_TSTOP:
+                self.sync(dt)
+                if self.time >= t_end:
+                    break
+            else:
+                self.sync()
+        return self
+
+    # ------------------------------------------------------------------ state access
+    @property
+    def time(self) -> float:
+        """Absolute simulated time of the last sync."""
+        return self.t_epoch
+
+    @property
+    def n_collisions(self) -> int:
+        return int(self.ip[K.I_NCOLL])
+
+    @property
+    def strain(self) -> float:
+        return self.strain_periods + float(self.fp[K.F_F0])
+
+    @property
+    def offset(self) -> float:
+        """Lees–Edwards x offset of the image box above, delta = L * frac(strain), at sync time."""
+        return self.L * float(self.fp[K.F_F0])
+
+    def _check_synced(self):
+        if not np.all(self.tloc == self.tloc[0]):
+            raise RuntimeError("state not synced: call sync() first")
+
+    def positions(self) -> np.ndarray:
+        self._check_synced()
+        return self.pos.copy()
+
+    def velocities(self) -> np.ndarray:
+        """Lab-frame velocities."""
+        self._check_synced()
+        return self.vel.copy()
+
+    def peculiar_velocities(self) -> np.ndarray:
+        """V = v - gamma_dot * y e_x with y folded into [0, L)."""
+        self._check_synced()
+        y = self.pos[:, 1] - self.L * np.floor(self.pos[:, 1] / self.L)
+        V = self.vel.copy()
+        V[:, 0] -= self.gamma_dot * y
+        return V
+
+    def temperature(self) -> float:
+        V = self.peculiar_velocities()
+        return float(np.sum(V * V)) / (3.0 * self.N)
+
+    def kinetic_energy(self, peculiar: bool = False) -> float:
+        v = self.peculiar_velocities() if peculiar else self.velocities()
+        return 0.5 * float(np.sum(v * v))
+
+    def momentum(self, peculiar: bool = False) -> np.ndarray:
+        v = self.peculiar_velocities() if peculiar else self.velocities()
+        return v.sum(axis=0)
+
+    def min_distance(self) -> float:
+        """Smallest pair distance (periodic / Lees–Edwards minimum image, all pairs)."""
+        self._check_synced()
+        return float(K.min_pair_distance(self.pos, self.L, self.offset))
+
+    def collision_log(self) -> np.ndarray:
+        n = int(self.ip[K.I_NLOG])
+        return self.logbuf[:n].copy()
+
+    def check_calendar(self) -> bool:
+        """Heap property, cell lists and key = min(tcol, tcell) consistency (for tests)."""
+        if not K.heap_check(self.heap, self.hpos, self.key):
+            return False
+        if not np.array_equal(self.key[:self.N], np.minimum(self.tcol, self.tcell)):
+            return False
+        seen = np.zeros(self.N, bool)
+        for c in range(self.nc ** 3):
+            k = self.head[c]
+            while k >= 0:
+                if self.cell[k] != c or seen[k]:
+                    return False
+                seen[k] = True
+                k = self.nxt[k]
+        return bool(seen.all())

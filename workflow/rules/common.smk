@@ -56,3 +56,16 @@ def md_result_path(fig, job):
 
 def md_table_path(fig):
     return f"results/tables/md_{fig}.csv"
+
+
+def md_cfg(wildcards):
+    """The simulation settings of the figure a run_md job belongs to."""
+    return config["md"][wildcards.fig]
+
+
+def md_input(fig):
+    """The joined simulation table of a figure, if the config lists simulation points for it."""
+    return [md_table_path(fig)] if md_enabled(config, fig) else []
+
+
+FIG_RESOURCES = dict(mem_mb=1000, runtime=5)

@@ -2,13 +2,6 @@
 # inputs only when the config lists simulation points for that figure (and simulate is true).
 
 
-def md_input(fig):
-    return [md_table_path(fig)] if md_enabled(config, fig) else []
-
-
-FIG_RESOURCES = dict(mem_mb=1000, runtime=5)
-
-
 rule fig1:
     """Fig. 1: T*, dT*, eta* vs gamma_dot* for each (e1, e2) set, with Bagnold asymptotes."""
     input:

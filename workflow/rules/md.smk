@@ -12,10 +12,6 @@
 # force those with `snakemake -j2 -R run_md` after changing the physics of an engine.
 
 
-def md_cfg(wildcards):
-    return config["md"][wildcards.fig]
-
-
 rule warmup_numba:
     """Compile an engine's numba kernels into the shared cache with a tiny run."""
     input:

@@ -629,27 +629,55 @@ def simulate(e1, e2, gamma_dot, *, n_particles, collisions_per_particle, phi=0.0
 
 
 # ============================================================================ analysis
-def _mean_err(x, flags, name):
-    """Mean and standard error of a (steady) series: Flyvbjerg–Petersen blocking when it reaches
-    a plateau, otherwise the larger of it and a 20-block estimate (flagged)."""
+def integrated_autocorrelation_time(x, c=5.0) -> tuple[float, bool]:
+    """Integrated autocorrelation time τ_int (in samples) of ``x`` with Sokal's automatic window
+    (the smallest M with M >= c τ_int(M)); returns (τ_int, window_found)."""
+    x = np.asarray(x, dtype=float) - np.mean(x)
+    n = x.size
+    if n < 8 or not np.any(x):
+        return 0.5, False
+    m = 1 << int(math.ceil(math.log2(2 * n)))
+    fx = np.fft.rfft(x, m)
+    acf = np.fft.irfft(fx * np.conj(fx), m)[:n]
+    acf /= acf[0]
+    tau = 2.0 * np.cumsum(acf) - 1.0  # τ(M) = 1 + 2 Σ_{k=1..M} ρ_k, as 2 τ_int
+    tau_int = 0.5 * tau
+    M = np.arange(n)
+    ok = np.nonzero(M >= c * tau_int)[0]
+    if ok.size == 0:
+        return float(max(tau_int[-1], 0.5)), False
+    return float(max(tau_int[ok[0]], 0.5)), True
+
+
+def _mean_err(x, flags, name, tau_floor=0.5):
+    """Mean and standard error of a (steady) series: Flyvbjerg–Petersen blocking
+    (:func:`granshear.stats.blocking_sem`) when it reaches a plateau; otherwise the largest of
+    it, a 20-block estimate (:func:`granshear.stats.block_average`) and the autocorrelation-time
+    estimate σ √(2 τ_int / n) (flagged), τ_int at least ``tau_floor`` samples (the physical
+    relaxation time of T, see :func:`analyse_shear`). Blocking without a plateau, and Sokal's
+    τ_int on a short series, underestimate the error of short runs (steady part < ~50 τ_int)
+    by up to ~3x."""
     x = np.asarray(x, dtype=float)
     if x.size < 32:
         flags.append(f"too_few_samples:{name}")
         return float(np.mean(x)) if x.size else math.nan, math.nan
     sem, ok = blocking_sem(x)
     if not ok:
-        sem = max(sem, block_average(x, 20).sem)
+        tau, _ = integrated_autocorrelation_time(x)
+        tau = max(tau, tau_floor)
+        sem_tau = float(np.std(x, ddof=1) * math.sqrt(2.0 * tau / x.size))
+        sem = max(sem, block_average(x, 20).sem, sem_tau)
         flags.append(f"error_not_converged:{name}")
     return float(np.mean(x)), float(sem)
 
 
-def _ratio_err(num, den, flags, name):
+def _ratio_err(num, den, flags, name, tau_floor=0.5):
     """Ratio of sums Σnum/Σden with the blocking error of the per-interval ratio series."""
     num = np.asarray(num, dtype=float)
     den = np.asarray(den, dtype=float)
     r = float(num.sum() / den.sum()) if den.sum() > 0 else math.nan
     good = den > 0
-    _, err = _mean_err(num[good] / den[good], flags, name)
+    _, err = _mean_err(num[good] / den[good], flags, name, tau_floor)
     return r, err
 
 
@@ -670,10 +698,35 @@ def analyse_shear(tr: DSMCTrace, gamma_dot: float) -> dict:
             flags.append(f"not_steady:{name}")
     i0 = max(starts)
     sl = slice(i0, None)
+    # physical relaxation time of T at fixed γ̇: 1/(2 s ζ), s = d ln γ̇/d ln T (1/2 for constant e,
+    # small near the folds of an S-shape): a floor for the autocorrelation time in the errors
+    zeta_m = float(tr.e_loss[sl].sum() / (1.5 * tr.n_particles * tr.T_dt[sl].sum())) \
+        if tr.T_dt[sl].sum() > 0 else math.nan
+    s_slope = 0.5
+    th = _theory()
+    e1, e2 = tr.params["e1"], tr.params["e2"]
+    if th is not None and hasattr(th, "dlog_gamma_dot_dlog_T") and not (e1 == e2 == 1.0):
+        try:
+            s_slope = float(th.dlog_gamma_dot_dlog_T(e1, e2, float(np.mean(T[sl]))))
+        except (ValueError, FloatingPointError):
+            pass
+    s_slope = max(s_slope, 0.05)
+    dt_sample = float(np.mean(tr.dt[sl]))
+    tau_relax = 1.0 / (2.0 * s_slope * zeta_m) if zeta_m > 0 else 0.0
+    tau_floor = max(0.5, tau_relax / dt_sample) if dt_sample > 0 else 0.5
     res = {}
     for name, x in (("T", T), ("dT", dT), ("eta", eta), ("P_xy", pxy), ("P_yy_minus_P_zz", pyz),
                     ("a2", tr.a2)):
-        res[name], res[name + "_err"] = _mean_err(x[sl], flags, name)
+        res[name], res[name + "_err"] = _mean_err(x[sl], flags, name, tau_floor)
+    tau_T, _ = integrated_autocorrelation_time(T[sl])
+    tau_T = max(tau_T, tau_floor)
+    coll_per_sample = float(np.mean(tr.n_coll)) / tr.n_particles
+    res["tau_int_T"] = tau_T * coll_per_sample  # in collisions per particle
+    res["tau_relax_T"] = tau_relax / dt_sample * coll_per_sample if dt_sample > 0 else math.nan
+    res["s_slope"] = s_slope
+    res["n_tau_T"] = T[sl].size / tau_T
+    if res["n_tau_T"] < 50:
+        flags.append(f"short_run:steady_part={res['n_tau_T']:.0f}_tau_int(T)<50")
     if T[sl].size >= 20:
         dz = drift_z(T[sl])
         res["drift_z_T"] = dz
@@ -683,9 +736,9 @@ def analyse_shear(tr: DSMCTrace, gamma_dot: float) -> dict:
     res["collision_frequency"], res["collision_frequency_err"] = _ratio_err(
         2.0 * tr.n_coll[sl] / tr.n_particles, tr.dt[sl], flags, "collision_frequency")
     res["fraction_above"], res["fraction_above_err"] = _ratio_err(
-        tr.n_above[sl], tr.n_coll[sl], flags, "fraction_above")
+        tr.n_above[sl], tr.n_coll[sl], flags, "fraction_above", tau_floor)
     res["zeta"], res["zeta_err"] = _ratio_err(
-        tr.e_loss[sl], 1.5 * tr.n_particles * tr.T_dt[sl], flags, "zeta")
+        tr.e_loss[sl], 1.5 * tr.n_particles * tr.T_dt[sl], flags, "zeta", tau_floor)
     res["i0"] = i0
     res["steady"] = steady and T[sl].size >= 32
     res["t_transient"] = float(tr.t[i0 - 1]) if i0 > 0 else 0.0
@@ -804,6 +857,8 @@ def run_shear(e1, e2, gamma_dot, *, n_particles, collisions_per_particle, phi=0.
         i_transient=a["i0"], acceptance=a["acceptance"],
         collisions_per_second=tr.n_collisions / max(tr.wall_seconds, 1e-12),
         drift_z_T=a.get("drift_z_T", math.nan), init=init if init_P is not None else "maxwell",
+        tau_int_T=a["tau_int_T"], tau_relax_T=a["tau_relax_T"], s_slope=a["s_slope"],
+        n_tau_T=a["n_tau_T"],
         # Maxwellian references at the measured T
         fraction_above_maxwell=math.exp(-1.0 / (4.0 * a["T"])),
         collision_frequency_maxwell=float(collision_frequency_maxwell(a["T"], phi, chi)),

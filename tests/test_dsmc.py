@@ -249,3 +249,23 @@ def test_slow_bistable_branches_persist():
         res[name] = r
         print(f"\n {name}: T_grad={T0:.4f} T_dsmc={r.T:.4f}±{r.T_err:.4f} flags={r.flags}")
     assert res["lower"].T < Ts[1] < res["upper"].T
+
+
+def test_dt_scan_runs_and_fits():
+    sc = dsmc.dt_scan(0.8, 0.8, 0.02, (0.2, 0.8), n_particles=300, collisions_per_particle=40)
+    assert len(sc["runs"]) == 2 and set(sc["fits"]) == {"T", "eta", "dT"}
+    assert sc["runs"][0].extra["dt_factor"] == 0.2
+
+
+@pytest.mark.slow
+def test_slow_dt_extrapolation_agrees_with_splitting_free_scheme():
+    """Strang results at several Δt extrapolated to Δt → 0 agree with the 'exact' (lazy streaming)
+    scheme, and the Strang error at dt_factor = 0.8 is measurable (> 1 % in η)."""
+    kw = dict(n_particles=5000, collisions_per_particle=600, seeds=(0, 1))
+    sc = dsmc.dt_scan(0.8, 0.8, 0.02, (0.1, 0.2, 0.4, 0.8), streaming="strang", **kw)
+    ex = dsmc.dt_scan(0.8, 0.8, 0.02, (0.4,), streaming="exact", **kw)
+    for q in ("T", "eta"):
+        fit = sc["fits"][q]
+        x, xe = ex["per_dt"][q][0][0], ex["per_dt"][q][1][0]
+        assert abs(fit.value - x) < 4 * math.hypot(fit.err, xe), (q, fit, x, xe)
+    assert sc["fits"]["eta"].relative_error_at(0.8) > 0.01

@@ -269,3 +269,21 @@ def test_slow_dt_extrapolation_agrees_with_splitting_free_scheme():
         x, xe = ex["per_dt"][q][0][0], ex["per_dt"][q][1][0]
         assert abs(fit.value - x) < 4 * math.hypot(fit.err, xe), (q, fit, x, xe)
     assert sc["fits"]["eta"].relative_error_at(0.8) > 0.01
+
+
+def test_enskog_factor_scales_collision_rate():
+    a = dsmc.run_cooling(1.0, 1.0, n_particles=5000, collisions_per_particle=10, seed=1, chi=1.0)
+    b = dsmc.run_cooling(1.0, 1.0, n_particles=5000, collisions_per_particle=10, seed=1, chi=2.5)
+    ra = a.n_collisions / a.t[-1]
+    rb = b.n_collisions / b.t[-1]
+    assert rb / ra == pytest.approx(2.5, rel=0.02)
+
+
+def test_result_is_json_serialisable_with_series(tmp_path):
+    from granshear.io import read_json, write_json
+    r = dsmc.run_shear(0.8, 0.8, 0.02, n_particles=500, collisions_per_particle=50)
+    ser = r.extra["series"]
+    assert len(ser["T"]) == len(ser["t"]) <= 256 and ser["cpp"][-1] <= 50
+    write_json(tmp_path / "r.json", r.to_dict())
+    back = read_json(tmp_path / "r.json")
+    assert back["engine"] == "dsmc" and back["n_collisions"] == 25_000

@@ -748,6 +748,25 @@ def analyse_shear(tr: DSMCTrace, gamma_dot: float) -> dict:
     return res
 
 
+def _decimated_series(tr: DSMCTrace, gamma_dot: float, n_max: int = 256) -> dict:
+    """Time series of T*, η*, ΔT* block-averaged to at most ``n_max`` points (JSON-friendly, for
+    plots of the transient); t is the end of each block, cpp the collisions per particle done."""
+    k = len(tr.t)
+    m = max(1, int(math.ceil(k / n_max)))
+    nb = k // m
+    if nb == 0:
+        return {}
+    sl = slice(0, nb * m)
+
+    def blk(x):
+        return np.asarray(x[sl], dtype=float).reshape(nb, m).mean(axis=1).tolist()
+
+    cpp = np.cumsum(tr.n_coll) / tr.n_particles
+    return {"t": tr.t[m - 1:nb * m:m].tolist(), "cpp": cpp[m - 1:nb * m:m].tolist(),
+            "T": blk(tr.T), "eta": blk(-tr.P[:, 3] / gamma_dot),
+            "dT": blk((tr.P[:, 0] - tr.P[:, 1]) / tr.n), "samples_per_point": m}
+
+
 # ============================================================================ public: shear
 _ALLOWED_EXTRA = ("dt_factor", "chi", "streaming", "sample_every", "init", "log_every",
                   "keep_trace")
@@ -866,6 +885,8 @@ def run_shear(e1, e2, gamma_dot, *, n_particles, collisions_per_particle, phi=0.
         # steady energy balance: ζ T = −(2/3n) γ̇ P_xy  (exact in the steady state)
         zeta_balance=float(-2.0 * gamma_dot * a["P_xy"] / (3.0 * n * a["T"])),
     )
+    ex["dt_step_mean"] = float(tr.t[-1] / max(tr.n_steps, 1))
+    ex["series"] = _decimated_series(tr, gamma_dot)
     if T_grad is not None:
         ex["T_grad"] = T_grad
     try:

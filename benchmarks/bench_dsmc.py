@@ -363,6 +363,35 @@ def bench_grad(quick):
                          frac_above_over_maxwell=r.fraction_above / ex["fraction_above_maxwell"],
                          nu_over_maxwell=r.collision_frequency / ex["collision_frequency_maxwell"],
                          a2=ex["a2"], steady=r.steady, flags=",".join(r.flags)))
+    # the step law on both branches in the middle of Grad's bistable window
+    theory, sshape = _theory()
+    if sshape is not None:
+        lo, hi = sshape.bistable_window(0.8, 0.99)
+        gd = math.sqrt(lo * hi)
+        Ts = theory.temperatures_at(0.8, 0.99, gd, phi=PHI)
+        Ns, cpps = (4000, 400) if quick else (20_000, 2000)
+        for br, T0 in (("lower", float(Ts[0])), ("upper", float(Ts[-1]))):
+            r = dsmc.run_shear(0.8, 0.99, gd, n_particles=Ns, collisions_per_particle=cpps,
+                               T_init=T0, seed=1)
+            ex = r.extra
+            nT = N_DENS * r.T
+            rows.append(dict(e=f"(0.8,0.99){br}", T=r.T, T_err=r.T_err,
+                             T_ratio=ex["ratio_T"], T_ratio_err=ex["ratio_T_err"],
+                             eta_ratio=ex["ratio_eta"], eta_ratio_err=ex["ratio_eta_err"],
+                             dT_ratio=ex["ratio_dT"], dT_ratio_err=ex["ratio_dT_err"],
+                             Pyy_Pzz_over_nT=r.P_yy_minus_P_zz / nT,
+                             Pyy_Pzz_over_nT_err=r.P_yy_minus_P_zz_err / nT,
+                             zeta_over_maxwell=r.zeta / ex["zeta_theory_at_T"],
+                             zeta_over_balance=r.zeta / ex["zeta_balance"],
+                             frac_above=r.fraction_above,
+                             frac_above_over_maxwell=r.fraction_above
+                             / ex["fraction_above_maxwell"],
+                             frac_above_over_maxwell_err=r.fraction_above_err
+                             / ex["fraction_above_maxwell"],
+                             nu_over_maxwell=r.collision_frequency
+                             / ex["collision_frequency_maxwell"],
+                             a2=ex["a2"], steady=r.steady, flags=",".join(r.flags),
+                             gamma_dot=gd, N=Ns, cpp=cpps))
     table(rows, ["e", "T_ratio", "T_ratio_err", "eta_ratio", "eta_ratio_err", "dT_ratio",
                  "dT_ratio_err", "Pyy_Pzz_over_nT", "Pyy_Pzz_over_nT_err", "zeta_over_maxwell",
                  "zeta_over_balance", "frac_above_over_maxwell", "nu_over_maxwell", "a2",
@@ -371,7 +400,7 @@ def bench_grad(quick):
                               "dT_ratio_err", "Pyy_Pzz_over_nT", "Pyy_Pzz_over_nT_err",
                               "zeta_over_maxwell", "zeta_over_balance",
                               "frac_above_over_maxwell", "nu_over_maxwell", "a2")},
-          f"DSMC/Grad, constant e, gamma_dot=0.02 (N={N}, cpp={cpp})")
+          f"DSMC/Grad: constant e at gamma_dot=0.02 (N={N}, cpp={cpp}); step law mid-window")
     return dict(N=N, cpp=cpp, rows=rows)
 
 

@@ -287,3 +287,23 @@ def test_result_is_json_serialisable_with_series(tmp_path):
     write_json(tmp_path / "r.json", r.to_dict())
     back = read_json(tmp_path / "r.json")
     assert back["engine"] == "dsmc" and back["n_collisions"] == 25_000
+
+
+def test_step_law_shear_lower_branch_has_more_collisions_above_vc():
+    """(0.80, 0.99) on the lower branch mid-window (T ~ 0.09, x = 1/4T ~ 2.7): the sheared
+    distribution has more collisions above v_c than the Maxwellian exp(−1/4T) (measured ~ +19 %),
+    so it dissipates less than Grad's ζ(T) (~ −4 %) and runs hotter than Grad (~ +6 %).
+    The steady energy balance holds exactly."""
+    sshape = pytest.importorskip("granshear.sshape")
+    theory = pytest.importorskip("granshear.theory")
+    lo, hi = sshape.bistable_window(0.8, 0.99)
+    gd = math.sqrt(lo * hi)
+    T0 = float(theory.temperatures_at(0.8, 0.99, gd)[0])
+    r = dsmc.run_shear(0.8, 0.99, gd, n_particles=2000, collisions_per_particle=300, T_init=T0,
+                       seed=1)
+    ex = r.extra
+    fa_ratio = r.fraction_above / ex["fraction_above_maxwell"]
+    assert fa_ratio - 1 > 3 * r.fraction_above_err / ex["fraction_above_maxwell"]
+    assert r.zeta / ex["zeta_theory_at_T"] < 0.99
+    assert r.zeta / ex["zeta_balance"] == pytest.approx(1.0, abs=0.01)
+    assert r.T < 0.5 * float(theory.temperatures_at(0.8, 0.99, gd)[1])  # still on the lower branch

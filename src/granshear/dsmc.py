@@ -649,24 +649,30 @@ def integrated_autocorrelation_time(x, c=5.0) -> tuple[float, bool]:
     return float(max(tau_int[ok[0]], 0.5)), True
 
 
-def _mean_err(x, flags, name, tau_floor=0.5):
-    """Mean and standard error of a (steady) series: Flyvbjerg–Petersen blocking
-    (:func:`granshear.stats.blocking_sem`) when it reaches a plateau; otherwise the largest of
-    it, a 20-block estimate (:func:`granshear.stats.block_average`) and the autocorrelation-time
-    estimate σ √(2 τ_int / n) (flagged), τ_int at least ``tau_floor`` samples (the physical
-    relaxation time of T, see :func:`analyse_shear`). Blocking without a plateau, and Sokal's
-    τ_int on a short series, underestimate the error of short runs (steady part < ~50 τ_int)
-    by up to ~3x."""
+def _mean_err(x, flags, name, tau_floor=0.5, slow=False):
+    """Mean and standard error of a (steady) series.
+
+    Flyvbjerg–Petersen blocking (:func:`granshear.stats.blocking_sem`) when it reaches a plateau.
+    Otherwise (flagged ``error_not_converged``) the larger of it and a block average
+    (:func:`granshear.stats.block_average`) whose blocks are at least 2 ``tau_floor`` samples long
+    (4 to 20 blocks), ``tau_floor`` being the physical relaxation time of T (see
+    :func:`analyse_shear`): blocking without a plateau underestimates the error of short runs
+    (steady part < ~50 relaxation times) by up to ~3x; long blocks do not (but their error
+    estimate is itself uncertain by ~1/√(2(n_blocks−1))). For the ``slow`` observables (T and
+    those that follow it: ΔT, η, P_xy) also σ √(2 τ / n) with τ = max(Sokal's τ_int, tau_floor),
+    which stays conservative when the steady part spans only a few relaxation times (the upper
+    branch of an S-shape); for series dominated by fast noise it overestimates."""
     x = np.asarray(x, dtype=float)
     if x.size < 32:
         flags.append(f"too_few_samples:{name}")
         return float(np.mean(x)) if x.size else math.nan, math.nan
     sem, ok = blocking_sem(x)
     if not ok:
-        tau, _ = integrated_autocorrelation_time(x)
-        tau = max(tau, tau_floor)
-        sem_tau = float(np.std(x, ddof=1) * math.sqrt(2.0 * tau / x.size))
-        sem = max(sem, block_average(x, 20).sem, sem_tau)
+        nb = int(min(20, max(4, x.size // max(2.0 * tau_floor, 1.0))))
+        sem = max(sem, block_average(x, nb).sem)
+        if slow:
+            tau = max(integrated_autocorrelation_time(x)[0], tau_floor)
+            sem = max(sem, float(np.std(x, ddof=1) * math.sqrt(2.0 * tau / x.size)))
         flags.append(f"error_not_converged:{name}")
     return float(np.mean(x)), float(sem)
 
@@ -717,7 +723,8 @@ def analyse_shear(tr: DSMCTrace, gamma_dot: float) -> dict:
     res = {}
     for name, x in (("T", T), ("dT", dT), ("eta", eta), ("P_xy", pxy), ("P_yy_minus_P_zz", pyz),
                     ("a2", tr.a2)):
-        res[name], res[name + "_err"] = _mean_err(x[sl], flags, name, tau_floor)
+        res[name], res[name + "_err"] = _mean_err(x[sl], flags, name, tau_floor,
+                                                  slow=name in ("T", "dT", "eta", "P_xy"))
     tau_T, _ = integrated_autocorrelation_time(T[sl])
     tau_T = max(tau_T, tau_floor)
     coll_per_sample = float(np.mean(tr.n_coll)) / tr.n_particles

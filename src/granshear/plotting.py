@@ -115,9 +115,11 @@ def seed_average(md: pd.DataFrame, quantity: str) -> pd.DataFrame:
 def plot_md(ax, md: pd.DataFrame, quantity: str, label_engine=True, branches=None) -> None:
     """Simulation symbols with error bars, one marker per start branch."""
     avg = seed_average(md, quantity)
-    for branch, g in avg.groupby("branch"):
+    order = {"lower": 0, "upper": 1, "unique": 2}
+    for branch in sorted(avg["branch"].unique(), key=lambda b: (order.get(b, 9), b)):
         if branches is not None and branch not in branches:
             continue
+        g = avg[avg["branch"] == branch]
         g = g.sort_values("gamma_dot_star")
         engine = ENGINE_NAMES.get(str(g["engine"].iloc[0]), str(g["engine"].iloc[0]))
         label = {"lower": f"{engine}, started on lower branch",

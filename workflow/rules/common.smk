@@ -34,6 +34,7 @@ def pkg_sources(*names):
 
 
 THEORY_SOURCES = pkg_sources("theory", "sshape", "restitution")
+PLOT_SOURCES = pkg_sources("plotting")  # figures are redrawn when the shared style changes
 ENGINE_SOURCES = {"edmd": pkg_sources("edmd", "restitution", "stats", "simresult"),
                   "dsmc": pkg_sources("dsmc", "restitution", "stats", "simresult")}
 

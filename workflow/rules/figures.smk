@@ -5,6 +5,7 @@
 rule fig1:
     """Fig. 1: T*, dT*, eta* vs gamma_dot* for each (e1, e2) set, with Bagnold asymptotes."""
     input:
+        PLOT_SOURCES,
         curves=[flow_curve_path(e1, e2) for e1, e2 in curve_sets(config, "fig1")],
         md=md_input("fig1"),
     output:
@@ -22,6 +23,7 @@ rule fig1:
 rule fig2:
     """Fig. 2: the S-shaped eta*(gamma_dot*) with its branches and folds."""
     input:
+        PLOT_SOURCES,
         curve=[flow_curve_path(e1, e2) for e1, e2 in curve_sets(config, "fig2")],
         folds=[folds_path(e1, e2) for e1, e2 in curve_sets(config, "fig2")],
         md=md_input("fig2"),
@@ -40,6 +42,7 @@ rule fig2:
 rule fig3:
     """Fig. 3: eta*(gamma_dot*, e1) at fixed e2 in 3D, with the line of fold points."""
     input:
+        PLOT_SOURCES,
         curves=[flow_curve_path(e1, e2) for e1, e2 in curve_sets(config, "fig3")],
         fold_line=f"results/theory/fold_line/e2_{fmt(config['fig3']['e2'])}.csv",
     output:
@@ -57,6 +60,7 @@ rule fig3:
 rule fig4:
     """Fig. 4: phase diagram in (e1, e2): grid classification (shaded) and root-found boundary."""
     input:
+        PLOT_SOURCES,
         classify="results/tables/fig4_classification.csv",
         boundary="results/tables/fig4_boundary.csv",
     params:

@@ -16,7 +16,7 @@ md = gp.read_tables(snakemake.input.md)
 e1, e2 = float(c["e1"].iloc[0]), float(c["e2"].iloc[0])
 md = gp.select(md, e1, e2)
 
-fig, axes = plt.subplots(1, 2, figsize=(7.0, 3.7))
+fig, axes = plt.subplots(1, 2, figsize=(7.0, 4.2), layout="constrained")
 
 
 def draw(ax, log_axes):
@@ -27,7 +27,7 @@ def draw(ax, log_axes):
                 label=style[1])
     for name, e in (("e1", e1), ("e2", e2)):
         ax.plot(c["gamma_dot_star"], c[f"eta_bagnold_{name}_star"], ls="--", lw=1.0,
-                color=gp.BAGNOLD_COLORS[name], zorder=2, label=rf"Bagnold, $e = {e:g}$")
+                color=gp.BAGNOLD_COLORS[name], zorder=2, label=rf"Bagnold, $e = e_{name[1]} = {e:g}$")
     if not folds.empty:
         ax.plot(folds["gamma_dot_star"], folds["eta_star"], "o", mfc="white", mec="black", ms=6,
                 zorder=6, label=r"folds ($\partial\eta^*/\partial\dot\gamma^* = \infty$)")
@@ -70,6 +70,5 @@ else:
 log.info("(e1, e2)=(%g, %g): %d folds, %d simulation runs", e1, e2, len(folds), len(md))
 
 handles, labels = axes[0].get_legend_handles_labels()
-fig.tight_layout(rect=(0, 0.12, 1, 1))
-fig.legend(handles, labels, loc="lower center", ncol=3, bbox_to_anchor=(0.5, 0.0))
+fig.legend(handles, labels, loc="outside lower center", ncol=3)
 gp.save(fig, snakemake.output.pdf, snakemake.output.png)

@@ -1,0 +1,47 @@
+"""The shared figure helpers (granshear.plotting) used by workflow/scripts/fig*.py."""
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from granshear import plotting as gp
+
+
+def md_table():
+    return pd.DataFrame({
+        "engine": "edmd", "e1": 0.8, "e2": 0.99, "gamma_dot_star": [0.01, 0.01, 0.02, 0.03],
+        "branch": ["lower", "lower", "upper", "unique"], "seed": [0, 1, 0, 0],
+        "eta_star": [1.0, 1.2, 2.0, math.nan], "eta_star_err": [0.1, 0.1, 0.2, math.nan],
+        "steady": [True, True, False, False]})
+
+
+def test_seed_average():
+    avg = gp.seed_average(md_table(), "eta_star").set_index(["gamma_dot_star", "branch"])
+    row = avg.loc[(0.01, "lower")]
+    assert row["eta_star"] == pytest.approx(1.1)
+    # max(own errors combined = sqrt(2)*0.1/2, scatter = std/sqrt(2) = 0.1)
+    assert row["eta_star_err"] == pytest.approx(0.1)
+    assert row["n_seeds"] == 2 and bool(row["steady"])
+    assert not bool(avg.loc[(0.02, "upper")]["steady"])
+    assert math.isnan(avg.loc[(0.03, "unique")]["eta_star"])  # a failed run stays NaN
+
+
+def test_plot_md_and_save(tmp_path):
+    import matplotlib.pyplot as plt
+    gp.use_style()
+    fig, ax = plt.subplots()
+    gp.plot_md(ax, md_table(), "eta_star")
+    labels = ax.get_legend_handles_labels()[1]
+    assert labels[0].endswith("lower branch") and "upper branch (not steady)" in labels[1]
+    gp.save(fig, tmp_path / "f.pdf", tmp_path / "f.png")
+    assert (tmp_path / "f.pdf").stat().st_size > 0 and (tmp_path / "f.png").stat().st_size > 0
+    assert not list(tmp_path.glob(".*part*"))
+
+
+def test_select_and_read_tables(tmp_path):
+    df = md_table()
+    assert len(gp.select(df, 0.8, 0.99)) == 4 and gp.select(df, 0.8, 0.95).empty
+    assert gp.read_tables([]).empty
+    df.to_csv(tmp_path / "a.csv", index=False)
+    assert len(gp.read_tables([tmp_path / "a.csv", tmp_path / "a.csv"])) == 8

@@ -253,8 +253,9 @@ def job_logging(log_path):
     Path(log_path).parent.mkdir(parents=True, exist_ok=True)
     fh = open(log_path, "w", buffering=1)
     sys.stderr = fh
-    logging.basicConfig(stream=fh, level=logging.INFO, force=True,
+    logging.basicConfig(stream=fh, level=logging.WARNING, force=True,
                         format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    logging.getLogger("granshear").setLevel(logging.INFO)  # ours at INFO, libraries' at WARNING
     logging.captureWarnings(True)
     warnings.simplefilter("default")
     return logging.getLogger("granshear.workflow")

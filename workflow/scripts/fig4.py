@@ -34,28 +34,36 @@ ax.pcolormesh(edges(e1v), edges(e2v), np.ma.masked_where(s_shape == 0, s_shape),
               cmap=ListedColormap(["#bcd4e6"]), vmin=0, vmax=1, shading="flat", zorder=1)
 ok = bnd["e2_critical"].notna()
 ax.plot(bnd.loc[ok, "e1"], bnd.loc[ok, "e2_critical"], color="black", lw=1.5, zorder=3)
-lo = max(e1v.min(), e2v.min())
-hi = min(e1v.max(), e2v.max()) if e1v.max() < 1 else e2v.max()
 diag = np.array([min(e1v.min(), e2v.min()), max(e1v.max(), e2v.max())])
 ax.plot(diag, diag, color="0.4", ls="--", lw=0.8, zorder=2)
-for e1, e2, name in snakemake.params.marks:
+xlim = (edges(e1v)[0], edges(e1v)[-1])
+ylim = (edges(e2v)[0], edges(e2v)[-1])
+outside = []
+for e1, e2, name in snakemake.params.marks:  # the laws of Figs. 1 and 2
+    if not (xlim[0] <= e1 <= xlim[1] and ylim[0] <= e2 <= ylim[1]):
+        outside.append(f"Fig. {name} ({e1:g}, {e2:g})")
+        continue
     ax.plot(e1, e2, marker="*", color="crimson", ms=8, zorder=4)
-    ax.annotate(name, (e1, e2), textcoords="offset points", xytext=(4, -9), fontsize=7,
+    ax.annotate(f"Fig. {name}", (e1, e2), textcoords="offset points", xytext=(4, -9), fontsize=7,
                 color="crimson")
+if outside:
+    ax.text(0.02, 0.015, "outside this view: " + ", ".join(outside), transform=ax.transAxes,
+            fontsize=6, color="crimson", va="bottom")
 e2_fig3 = float(snakemake.params.fig3_e2)
 ax.axhline(e2_fig3, color="crimson", lw=0.8, ls=":", zorder=2)
-ax.annotate("Fig. 3", (e1v.min(), e2_fig3), textcoords="offset points", xytext=(2, 2), fontsize=7,
+ax.annotate("Fig. 3", (xlim[0], e2_fig3), textcoords="offset points", xytext=(2, 2), fontsize=7,
             color="crimson")
-ax.text(0.35, 0.35, "single-valued\n" + r"$\eta^*(\dot\gamma^*)$", transform=ax.transAxes,
+ax.text(0.35, 0.38, "single-valued\n" + r"$\eta^*(\dot\gamma^*)$", transform=ax.transAxes,
         ha="center", va="center", fontsize=8, color="0.3")
-ax.set_xlim(edges(e1v)[0], edges(e1v)[-1])
-ax.set_ylim(edges(e2v)[0], edges(e2v)[-1])
+ax.set_xlim(*xlim)
+ax.set_ylim(*ylim)
 ax.set_xlabel(r"$e_1$ (restitution for $v_n < v_\mathrm{c}$)")
 ax.set_ylabel(r"$e_2$ (restitution for $v_n > v_\mathrm{c}$)")
 handles = [Patch(facecolor="#bcd4e6", label=r"shaded: S-shape (multivalued $\eta^*(\dot\gamma^*)$)"),
            Line2D([], [], color="black", lw=1.5, label=r"boundary $e_2^\mathrm{c}(e_1)$ (root-found)"),
            Line2D([], [], color="0.4", ls="--", lw=0.8, label=r"$e_1 = e_2$ (constant $e$)")]
-ax.legend(handles=handles, loc="lower right", frameon=True, framealpha=0.9)
+ax.legend(handles=handles, loc="lower right", bbox_to_anchor=(1.0, 0.06), frameon=True,
+          framealpha=0.9)
 log.info("grid %d x %d, %d S-shaped cells; boundary at %d of %d e1 values",
          len(e1v), len(e2v), int(s_shape.sum()), int(ok.sum()), len(bnd))
 gp.save(fig, snakemake.output.pdf, snakemake.output.png)

@@ -83,3 +83,12 @@ def test_atomic_path_keeps_suffix_for_format_inference(tmp_path):
         assert tmp.suffix == ".pdf" and os.path.dirname(tmp) == str(tmp_path)
         tmp.write_bytes(b"%PDF")
     assert (tmp_path / "fig.pdf").read_bytes() == b"%PDF"
+
+
+def test_atomic_write_gets_normal_permissions(tmp_path):
+    umask = os.umask(0o022)
+    try:
+        io.write_json(tmp_path / "r.json", {"a": 1})
+    finally:
+        os.umask(umask)
+    assert (tmp_path / "r.json").stat().st_mode & 0o777 == 0o644

@@ -33,6 +33,10 @@ def atomic_path(path, suffix: str | None = None):
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.part-",
                                suffix=path.suffix if suffix is None else suffix, dir=path.parent)
     os.close(fd)
+    # mkstemp makes the file 0600; a result should get the permissions of any other new file
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)
     tmp_path = Path(tmp)
     try:
         yield tmp_path

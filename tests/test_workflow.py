@@ -112,6 +112,17 @@ def test_end_to_end_tiny(workdir):
         assert (workdir / t).exists() and (workdir / (t + ".meta.json")).exists(), t
     assert not list(workdir.glob("results/**/.*.part-*")), "unfinished temporary files left"
 
+    # branch labels of the S-shaped flow curve follow the sign of d gamma_dot / dT
+    import numpy as np
+    import pandas as pd
+    c = pd.read_csv(workdir / "results/theory/flow_curve/e1_0.8_e2_0.99.csv").sort_values("T_star")
+    assert list(dict.fromkeys(c["branch"])) == ["lower", "unstable", "upper"]
+    for b, g in c.groupby("branch"):
+        d = np.diff(g["gamma_dot_star"].to_numpy())
+        assert (d < 0).all() if b == "unstable" else (d > 0).all(), b
+    assert set(pd.read_csv(workdir / "results/tables/md_fig2.csv")["branch"]) == {
+        "lower", "upper", "unique"}
+
     # nothing to do on a second run (but the JIT warm-up, if someone edited the engine meanwhile:
     # it depends on the engine's sources, and reruns alone without rerunning the simulations)
     r = snakemake("-n", *args, cwd=workdir)

@@ -27,11 +27,16 @@ def edges(v):
 e1v = np.sort(cls["e1"].unique())
 e2v = np.sort(cls["e2"].unique())
 grid = cls.pivot_table(index="e2", columns="e1", values="n_folds").reindex(index=e2v, columns=e1v)
-s_shape = (grid.to_numpy() >= 2).astype(float)
+n_folds = grid.to_numpy()
+s_shape = (n_folds >= 2).astype(float)
+one_fold = n_folds == 1  # only at e2 = 1: gamma_dot(T) has a maximum, no steady state above it
 
 fig, ax = plt.subplots(figsize=(3.6, 3.3))
 ax.pcolormesh(edges(e1v), edges(e2v), np.ma.masked_where(s_shape == 0, s_shape),
               cmap=ListedColormap(["#bcd4e6"]), vmin=0, vmax=1, shading="flat", zorder=1)
+if one_fold.any():
+    ax.pcolormesh(edges(e1v), edges(e2v), np.ma.masked_where(~one_fold, one_fold.astype(float)),
+                  cmap=ListedColormap(["#e6c8bc"]), vmin=0, vmax=1, shading="flat", zorder=1)
 ok = bnd["e2_critical"].notna()
 ax.plot(bnd.loc[ok, "e1"], bnd.loc[ok, "e2_critical"], color="black", lw=1.5, zorder=3)
 diag = np.array([min(e1v.min(), e2v.min()), max(e1v.max(), e2v.max())])
@@ -62,6 +67,8 @@ ax.set_ylabel(r"$e_2$ (restitution for $v_n > v_\mathrm{c}$)")
 handles = [Patch(facecolor="#bcd4e6", label=r"shaded: S-shape (multivalued $\eta^*(\dot\gamma^*)$)"),
            Line2D([], [], color="black", lw=1.5, label=r"boundary $e_2^\mathrm{c}(e_1)$ (root-found)"),
            Line2D([], [], color="0.4", ls="--", lw=0.8, label=r"$e_1 = e_2$ (constant $e$)")]
+if one_fold.any():
+    handles.insert(1, Patch(facecolor="#e6c8bc", label=r"one fold ($e_2 = 1$): no steady state at high $\dot\gamma^*$"))
 ax.legend(handles=handles, loc="lower right", bbox_to_anchor=(1.0, 0.06), frameon=True,
           framealpha=0.9)
 log.info("grid %d x %d, %d S-shaped cells; boundary at %d of %d e1 values",

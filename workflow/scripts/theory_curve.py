@@ -15,11 +15,21 @@ ss = theory.flow_curve(e1, e2, phi=phi, T_min=p["T_min"], T_max=p["T_max"], n=p[
 folds = sshape.fold_points(e1, e2, phi=phi)
 log.info("(e1, e2) = (%g, %g): %d points, %d folds", e1, e2, len(ss.T), len(folds))
 
-# branch label of every point: the number of fold temperatures below it
+# branch label of every point, from the folds below it: after a gamma_dot maximum ('max') the
+# curve runs backwards (d gamma_dot/dT < 0: unstable), after a minimum ('min') forwards again.
+# No fold: 'unique'; two: lower / unstable / upper; one (only at e2 = 1): lower / unstable.
 T = np.asarray(ss.T, dtype=float)
 k = np.searchsorted(np.sort([f.T for f in folds]), T)
-names = {0: ["unique"], 2: ["lower", "unstable", "upper"]}.get(len(folds))
-branch = [names[i] for i in k] if names else [f"branch_{i}" for i in k]
+seg = [] if folds else ["unique"]
+stable_seen = 0
+for i in range(len(folds) + 1 if folds else 0):
+    rising = (folds[0].kind == "max") if i == 0 else (folds[i - 1].kind == "min")
+    if rising:
+        seg.append("lower" if stable_seen == 0 else "upper")
+        stable_seen += 1
+    else:
+        seg.append("unstable")
+branch = [seg[i] for i in k]
 
 gd = np.asarray(ss.gamma_dot, dtype=float)
 df = pd.DataFrame({

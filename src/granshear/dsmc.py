@@ -52,6 +52,24 @@ with v_n > v_c, the energy dissipated and the simulated time, from which the col
 per particle, the fraction above v_c and the measured cooling rate ζ = (energy lost per unit
 time)/(N · 3T/2) follow.
 
+Steady state and error bars
+---------------------------
+The transient ends at the latest MSER-5 truncation point (:func:`granshear.stats.detect_transient`)
+of T, η and ΔT; averages are over the rest. Errors: Flyvbjerg–Petersen blocking
+(:func:`granshear.stats.blocking_sem`); when it has no plateau (flag ``error_not_converged``),
+the larger of it and block averages (:func:`granshear.stats.block_average`) with blocks longer
+than twice the physical relaxation time of T at fixed γ̇, 1/(2 s ζ) with s = d ln γ̇ / d ln T
+(s = 1/2 at constant e; small near the folds of the S-shape, where T relaxes slowly), and for
+T, ΔT, η, P_xy also σ √(2τ/n). Runs whose steady part spans fewer than 50 integrated
+autocorrelation times of T are flagged ``short_run`` (their error bars are too small by up to
+~2x). Runs flagged ``not_steady`` drifted (MSER optimum in the second half, or a drift z > 4).
+
+Measured accuracy (benchmarks/bench_dsmc.py; numbers in the final report of the engine)
+-------------------------------------------------------------------------------------------
+Strang splitting at the default dt_factor = 0.1: time-step error ≈ 0.03 % (T*) and 0.07 % (η*)
+at e = 0.8, ≈ 0.1 % on the upper branch of (0.8, 0.99); Lie splitting: −3.5 % in η* at 0.1.
+Finite-N bias ≈ −1.2/N (relative) in T*. Speed 3–5·10⁶ collisions/s on one core.
+
 Public API
 ----------
 :func:`run_shear`      steady uniform shear flow → :class:`granshear.simresult.ShearRunResult`

@@ -268,9 +268,44 @@ def bench_trade(quick):
                 cheapest[f"{tgt:g}%"] = None
             print(f"   cheapest for < {tgt:g} % (T* and eta*, total = hypot(stat, sys)): "
                   f"{cheapest[f'{tgt:g}%']}")
-        res.append(dict(point=p, reference=refd, rows=rows, cheapest=cheapest))
+        model = model_cheapest(rows)
+        print(f"   model: {model}")
+        res.append(dict(point=p, reference=refd, rows=rows, cheapest=cheapest, model=model))
     _plot_trade(res, quick)
     return res
+
+
+def model_cheapest(rows, targets=(1.0, 5.0), cpp_min=300):
+    """A smoother answer than the cheapest measured cell: fit stat = A/√(N·cpp) (cells with
+    cpp >= cpp_min, i.e. many relaxation times) and |sys| = B/N (weighted by the error of the
+    bias), per quantity, and cpu = c·N·cpp; then the cheapest (N, cpp) on the grid N in
+    {300, 1000, 3000, 10^4, 3·10^4}, cpp in {100, 300, 1000, 3000, 10^4} with hypot(stat, sys) <
+    target for both T* and η*. Returns {target: {...}} and the fitted constants."""
+    rows = [r for r in rows if r["cpp"] >= cpp_min] or rows
+    W = np.array([r["N"] * r["cpp"] for r in rows], dtype=float)
+    N = np.array([r["N"] for r in rows], dtype=float)
+    c = float(np.median([r["cpu_s"] / (r["N"] * r["cpp"]) for r in rows]))
+    fit = {}
+    for q in ("T", "eta"):
+        stat = np.array([r[q + "_stat_%"] for r in rows])
+        A = float(np.exp(np.median(np.log(stat * np.sqrt(W)))))
+        sys_ = np.array([r[q + "_sys_%"] for r in rows])
+        se = np.array([max(r[q + "_sys_err_%"], 1e-6) for r in rows])
+        x = 1.0 / N
+        B = float(np.sum(sys_ * x / se**2) / np.sum(x * x / se**2))
+        B_err = float(1.0 / math.sqrt(np.sum(x * x / se**2)))
+        fit[q] = dict(A_pct=A, B_pct=B, B_err_pct=B_err)
+    out = {"fit": fit, "cpu_per_collision_s": c}
+    for tgt in targets:
+        best = None
+        for n in (300, 1000, 3000, 10_000, 30_000):
+            for cpp in (100, 300, 1000, 3000, 10_000):
+                err = max(math.hypot(fit[q]["A_pct"] / math.sqrt(n * cpp), fit[q]["B_pct"] / n)
+                          for q in fit)
+                if err < tgt and (best is None or n * cpp < best["N"] * best["cpp"]):
+                    best = dict(N=n, cpp=cpp, predicted_error_pct=err, cpu_s=c * n * cpp)
+        out[f"{tgt:g}%"] = best
+    return out
 
 
 def _plot_trade(res, quick):

@@ -132,6 +132,7 @@ def bench_dt(quick):
             for q, fit in sc["fits"].items():
                 fits[q] = dict(value=fit.value, err=fit.err, slope=fit.slope,
                                slope_err=fit.slope_err, order=fit.order,
+                               terms=[list(t) for t in fit.terms],
                                chi2_per_dof=fit.chi2_per_dof,
                                rel_error_at={str(f): fit.relative_error_at(f) for f in dts})
             table(rows, ["point", "streaming", "dt_factor", "T", "T_err", "T_dev_%", "eta",
@@ -171,7 +172,7 @@ def _plot_dt(out, quick):
                 if o["fits"]:
                     fit = o["fits"][q]
                     ff = np.linspace(0, f.max(), 50)
-                    ax.plot(ff, fit["value"] + fit["slope"] * ff ** fit["order"], ":", lw=1)
+                    ax.plot(ff, fit["value"] + sum(c * ff**p for p, c in fit["terms"]), ":", lw=1)
             if ref:
                 ax.axhline(ref, color="k", lw=0.5)
             ax.set_xlabel("dt_factor = Δt ν_coll(T)")

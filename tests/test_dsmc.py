@@ -307,3 +307,13 @@ def test_step_law_shear_lower_branch_has_more_collisions_above_vc():
     assert r.zeta / ex["zeta_theory_at_T"] < 0.99
     assert r.zeta / ex["zeta_balance"] == pytest.approx(1.0, abs=0.01)
     assert r.T < 0.5 * float(theory.temperatures_at(0.8, 0.99, gd)[1])  # still on the lower branch
+
+
+def test_extrapolate_dt_with_curvature():
+    f = np.array([0.05, 0.1, 0.2, 0.4, 0.8])
+    y = 1.0 - 0.05 * f + 0.02 * f**2
+    fit = dsmc.extrapolate_dt(f, y, np.full_like(f, 1e-4), order=1, extra_orders=(2,))
+    assert fit.value == pytest.approx(1.0, abs=1e-10)
+    assert fit.relative_error_at(0.4) == pytest.approx(-0.05 * 0.4 + 0.02 * 0.16, abs=1e-9)
+    with pytest.raises(ValueError):
+        dsmc.extrapolate_dt(f[:2], y[:2], np.full(2, 1e-4), order=1, extra_orders=(2,))

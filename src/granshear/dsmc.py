@@ -998,16 +998,20 @@ class DtExtrapolation:
     dt_factors: tuple
     values: tuple
     errors: tuple
+    terms: tuple = ()   # ((power, coefficient), ...) of all fitted Δt terms
 
     def relative_error_at(self, dt_factor):
         """Relative systematic time-step error at ``dt_factor`` from the fit."""
-        return self.slope * dt_factor**self.order / self.value
+        terms = self.terms or ((self.order, self.slope),)
+        return sum(c * dt_factor**p for p, c in terms) / self.value
 
 
-def extrapolate_dt(dt_factors, values, errors, order=2) -> DtExtrapolation:
-    """Weighted least-squares fit values = a + b·dt_factor**order; a is the Δt → 0 limit.
+def extrapolate_dt(dt_factors, values, errors, order=2, extra_orders=()) -> DtExtrapolation:
+    """Weighted least-squares fit values = a + b·f**order (+ Σ c_k f**k for k in
+    ``extra_orders``), f = dt_factor; a is the Δt → 0 limit.
 
-    order = 2 for Strang splitting, 1 for Lie splitting. With a single point, returns it.
+    order = 2 for Strang splitting, 1 for Lie splitting (whose T* bends: there use
+    extra_orders=(2,) with >= 4 points). Needs more points than fitted parameters (or equal).
     """
     f = np.asarray(dt_factors, dtype=float)
     y = np.asarray(values, dtype=float)
@@ -1017,17 +1021,23 @@ def extrapolate_dt(dt_factors, values, errors, order=2) -> DtExtrapolation:
     if np.any(~np.isfinite(s) | (s <= 0)):
         raise ValueError("errors must be finite and > 0")
     order = _check_int("order", order, 1, 4)
-    A = np.stack([np.ones_like(f), f**order], axis=1) / s[:, None]
+    powers = [order] + [_check_int("extra_orders", k, 1, 6) for k in extra_orders]
+    if len(set(powers)) != len(powers):
+        raise ValueError(f"extra_orders must differ from order and each other, got {powers}")
+    if f.size < 1 + len(powers):
+        raise ValueError(f"need >= {1 + len(powers)} points for powers {powers}, got {f.size}")
+    A = np.stack([np.ones_like(f)] + [f**p for p in powers], axis=1) / s[:, None]
     b = y / s
     coef, *_ = np.linalg.lstsq(A, b, rcond=None)
     cov = np.linalg.inv(A.T @ A)
     resid = b - A @ coef
-    dof = f.size - 2
+    dof = f.size - A.shape[1]
     chi2 = float(resid @ resid / dof) if dof > 0 else math.nan
     return DtExtrapolation(value=float(coef[0]), err=float(math.sqrt(cov[0, 0])),
                            slope=float(coef[1]), slope_err=float(math.sqrt(cov[1, 1])),
                            order=order, chi2_per_dof=chi2, dt_factors=tuple(f.tolist()),
-                           values=tuple(y.tolist()), errors=tuple(s.tolist()))
+                           values=tuple(y.tolist()), errors=tuple(s.tolist()),
+                           terms=tuple((p, float(c)) for p, c in zip(powers, coef[1:])))
 
 
 def dt_scan(e1, e2, gamma_dot, dt_factors, *, n_particles, collisions_per_particle,
@@ -1037,6 +1047,7 @@ def dt_scan(e1, e2, gamma_dot, dt_factors, *, n_particles, collisions_per_partic
     Returns {"runs": [...ShearRunResult], "fits": {q: DtExtrapolation}}.
     """
     order = 1 if streaming == "lie" else 2
+    extra = (2,) if streaming == "lie" and len(dt_factors) >= 4 else ()
     runs, per_dt = [], {q: ([], []) for q in quantities}
     for f in dt_factors:
         rs = [run_shear(e1, e2, gamma_dot, n_particles=n_particles,
@@ -1050,6 +1061,7 @@ def dt_scan(e1, e2, gamma_dot, dt_factors, *, n_particles, collisions_per_partic
             per_dt[q][1].append(math.sqrt(np.sum(errs**2)) / len(rs))
     fits = {}
     if streaming != "exact":
-        fits = {q: extrapolate_dt(dt_factors, per_dt[q][0], per_dt[q][1], order=order)
+        fits = {q: extrapolate_dt(dt_factors, per_dt[q][0], per_dt[q][1], order=order,
+                                  extra_orders=extra)
                 for q in quantities}
     return {"runs": runs, "fits": fits, "per_dt": per_dt}

@@ -43,11 +43,9 @@ N_DENS = 6 * PHI / math.pi
 
 
 def _theory():
-    try:
-        from granshear import sshape, theory
-        return theory, sshape
-    except ImportError:
-        return None, None
+    from granshear import sshape, theory
+
+    return theory, sshape
 
 
 def table(rows, cols, fmt=None, title=None):

@@ -85,10 +85,12 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
+from types import SimpleNamespace
 
 import numpy as np
 from numba import njit
 
+from . import theory as _th
 from .progress import Progress
 from .restitution import StepRestitution, check_positive, e_step
 from .simresult import ShearRunResult
@@ -397,24 +399,19 @@ def _advance(V, tl, s, law, gd, rate_pref, nu_pref, dt_factor, mode, coll_stop, 
 
 
 # ============================================================================ theory helpers
-def number_density(phi: float) -> float:
-    return 6.0 * phi / math.pi
+# Everything Grad's theory says lives in granshear.theory; these names are kept as thin aliases
+# for the benchmarks and tests that compare the DSMC with it.
+number_density = _th.number_density
 
 
 def collision_frequency_maxwell(T, phi=0.01, chi=1.0):
     """Collisions per particle per unit time of a Maxwellian gas: 4 χ n √(π T)."""
-    return 4.0 * chi * number_density(phi) * np.sqrt(np.pi * np.asarray(T, dtype=float))
+    return _th.collision_frequency(T, phi, chi)
 
 
 def zeta_theory(e1, e2, T, phi=0.01, chi=1.0, v_c=1.0):
-    """Cooling rate of a Maxwellian gas with the step law: ζ = (√(2π)/3) χ n √(2T) Ω5,
-    Ω5 = 2[(1−e1²)(1−Q) + (1−e2²)Q], Q = (1+x)e^{−x}, x = v_c²/(4T).
-    (= theory.zeta when that module is present; constant e: (4/3)√π n (1−e²)√T.)"""
-    T = np.asarray(T, dtype=float)
-    x = v_c * v_c / (4.0 * T)
-    Q = (1.0 + x) * np.exp(-x)
-    om5 = 2.0 * ((1.0 - e1 * e1) * (1.0 - Q) + (1.0 - e2 * e2) * Q)
-    return (math.sqrt(2.0 * math.pi) / 3.0) * chi * number_density(phi) * np.sqrt(2.0 * T) * om5
+    """ζ(T) of the step law for a Maxwellian gas (:func:`granshear.theory.zeta`)."""
+    return _th.zeta(e1, e2, T, phi, v_c, chi)
 
 
 def haff_T(t, T0, zeta0):
@@ -422,61 +419,16 @@ def haff_T(t, T0, zeta0):
     return T0 / (1.0 + 0.5 * zeta0 * np.asarray(t, dtype=float)) ** 2
 
 
-def _theory():
-    try:
-        from . import theory
-    except ImportError:
-        return None
-    if not (hasattr(theory, "steady_state") and hasattr(theory, "temperatures_at")):
-        return None
-    return theory
-
-
-@dataclass(frozen=True)
-class _Grad:
-    T: float
-    gamma_dot: float
-    dT: float
-    P_xy: float
-    eta: float
-    zeta: float
-    nu: float
-
-
-def _bagnold_constant_e(e, T, phi):
-    """Grad's steady state for constant e < 1 at temperature T (closed forms, Bagnold scaling)."""
-    n = number_density(phi)
-    z = (4.0 / 3.0) * SQRT_PI * n * (1 - e * e) * math.sqrt(T)
-    w = (4.0 / 5.0) * SQRT_PI * (1 + e) * (3 - e) * n * math.sqrt(T)
-    return _Grad(T=T, gamma_dot=w * math.sqrt(1.5 * z / (w - z)), dT=3 * z / w * T,
-                 P_xy=-(n * T / w) * math.sqrt(1.5 * z * (w - z)), eta=n * T * (w - z) / w**2,
-                 zeta=z, nu=w)
-
-
-def grad_state(e1, e2, T, phi=0.01) -> _Grad:
-    """Grad's steady state at temperature T (from :mod:`granshear.theory` if present, else the
-    constant-e closed forms)."""
-    th = _theory()
-    if th is not None:
-        st = th.steady_state(e1, e2, float(T), phi=phi)
-        return _Grad(*(float(np.asarray(getattr(st, k))) for k in
-                       ("T", "gamma_dot", "dT", "P_xy", "eta", "zeta", "nu")))
-    if e1 != e2:
-        raise RuntimeError("granshear.theory is not available: Grad's state is only known here "
-                           "for constant e (e1 == e2)")
-    return _bagnold_constant_e(e1, float(T), phi)
+def grad_state(e1, e2, T, phi=0.01):
+    """Grad's steady state at one temperature T, as floats."""
+    st = _th.steady_state(e1, e2, float(T), phi=phi)
+    return SimpleNamespace(**{k: float(np.asarray(getattr(st, k))) for k in
+                              ("T", "gamma_dot", "dT", "P_xy", "eta", "zeta", "nu")})
 
 
 def grad_temperatures(e1, e2, gamma_dot, phi=0.01) -> np.ndarray:
-    """All Grad temperatures with γ̇(T) = gamma_dot (theory.temperatures_at if present)."""
-    th = _theory()
-    if th is not None:
-        return np.asarray(th.temperatures_at(e1, e2, gamma_dot, phi=phi), dtype=float)
-    if e1 != e2:
-        raise RuntimeError("granshear.theory is not available: give T_init explicitly for a "
-                           "step law with e1 != e2")
-    g1 = _bagnold_constant_e(e1, 1.0, phi).gamma_dot  # T ∝ γ̇²
-    return np.array([(gamma_dot / g1) ** 2])
+    """All Grad temperatures with γ̇(T) = gamma_dot (:func:`granshear.theory.temperatures_at`)."""
+    return np.asarray(_th.temperatures_at(e1, e2, gamma_dot, phi=phi), dtype=float)
 
 
 # ============================================================================ validation
@@ -727,11 +679,10 @@ def analyse_shear(tr: DSMCTrace, gamma_dot: float) -> dict:
     zeta_m = float(tr.e_loss[sl].sum() / (1.5 * tr.n_particles * tr.T_dt[sl].sum())) \
         if tr.T_dt[sl].sum() > 0 else math.nan
     s_slope = 0.5
-    th = _theory()
     e1, e2 = tr.params["e1"], tr.params["e2"]
-    if th is not None and hasattr(th, "dlog_gamma_dot_dlog_T") and not (e1 == e2 == 1.0):
+    if not (e1 == e2 == 1.0):
         try:
-            s_slope = float(th.dlog_gamma_dot_dlog_T(e1, e2, float(np.mean(T[sl]))))
+            s_slope = float(_th.dlog_gamma_dot_dlog_T(e1, e2, float(np.mean(T[sl]))))
         except (ValueError, FloatingPointError):
             pass
     s_slope = max(s_slope, 0.05)
@@ -844,10 +795,7 @@ def run_shear(e1, e2, gamma_dot, *, n_particles, collisions_per_particle, phi=0.
     flags: list[str] = []
     T_grad = None
     if T_init is None:
-        try:
-            roots = grad_temperatures(law.e1, law.e2, gamma_dot, phi)
-        except RuntimeError as exc:
-            raise ValueError(f"T_init=None needs Grad's theory: {exc}") from None
+        roots = grad_temperatures(law.e1, law.e2, gamma_dot, phi)
         if roots.size != 1:
             raise ValueError(f"T_init=None is ambiguous: gamma_dot={gamma_dot} lies in the "
                              f"bistable window of (e1, e2)=({law.e1}, {law.e2}), Grad's T = "

@@ -72,6 +72,21 @@ def save(fig, *paths) -> None:
     plt.close(fig)
 
 
+def save_outputs(fig, smk) -> None:
+    """Write a figure script's outputs: ``pdf`` and ``png`` and, if the rule names one, ``meta``,
+    a JSON provenance record (input tables, parameters, versions, commit) that traces the figure
+    back to its data. ``smk`` is the ``snakemake`` object of the script."""
+    from .io import provenance, write_json
+
+    save(fig, smk.output.pdf, smk.output.png)
+    meta = dict(smk.output.items()).get("meta")
+    if meta:
+        params = {k: v for k, v in smk.params.items()} if hasattr(smk.params, "items") else {}
+        write_json(meta, provenance({"inputs": [str(p) for p in smk.input],
+                                     "outputs": [str(smk.output.pdf), str(smk.output.png)],
+                                     "rule": getattr(smk, "rule", None), **params}))
+
+
 def read_tables(paths) -> pd.DataFrame:
     """Concatenate CSV tables (an empty frame for no paths)."""
     paths = list(paths)

@@ -10,7 +10,8 @@ rule fig1:
         md=md_input("fig1"),
     output:
         pdf="results/figures/fig1.pdf",
-        png="results/figures/fig1.png",
+        png=report("results/figures/fig1.png", caption="../report/fig1.rst", category="Figures"),
+        meta="results/figures/fig1.meta.json",
     log:
         "results/logs/figures/fig1.log",
     threads: 1
@@ -29,7 +30,8 @@ rule fig2:
         md=md_input("fig2"),
     output:
         pdf="results/figures/fig2.pdf",
-        png="results/figures/fig2.png",
+        png=report("results/figures/fig2.png", caption="../report/fig2.rst", category="Figures"),
+        meta="results/figures/fig2.meta.json",
     log:
         "results/logs/figures/fig2.log",
     threads: 1
@@ -47,7 +49,8 @@ rule fig3:
         fold_line=f"results/theory/fold_line/e2_{fmt(config['fig3']['e2'])}.csv",
     output:
         pdf="results/figures/fig3.pdf",
-        png="results/figures/fig3.png",
+        png=report("results/figures/fig3.png", caption="../report/fig3.rst", category="Figures"),
+        meta="results/figures/fig3.meta.json",
     log:
         "results/logs/figures/fig3.log",
     threads: 1
@@ -70,7 +73,8 @@ rule fig4:
         fig3_e2=config["fig3"]["e2"],
     output:
         pdf="results/figures/fig4.pdf",
-        png="results/figures/fig4.png",
+        png=report("results/figures/fig4.png", caption="../report/fig4.rst", category="Figures"),
+        meta="results/figures/fig4.meta.json",
     log:
         "results/logs/figures/fig4.log",
     threads: 1

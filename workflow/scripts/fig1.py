@@ -47,4 +47,4 @@ for j, c in enumerate(curves):
              j, e1, e2, len(c), len(gp.select(md, e1, e2)))
 
 fig.tight_layout()
-gp.save(fig, snakemake.output.pdf, snakemake.output.png)
+gp.save_outputs(fig, snakemake)

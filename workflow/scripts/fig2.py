@@ -71,4 +71,4 @@ log.info("(e1, e2)=(%g, %g): %d folds, %d simulation runs", e1, e2, len(folds), 
 
 handles, labels = axes[0].get_legend_handles_labels()
 fig.legend(handles, labels, loc="outside lower center", ncol=3)
-gp.save(fig, snakemake.output.pdf, snakemake.output.png)
+gp.save_outputs(fig, snakemake)

@@ -43,4 +43,4 @@ ax.set_zlabel(r"$\log_{10}\eta^*$  ($\eta^* = \eta d^2/(m v_\mathrm{c})$)", labe
 ax.set_title(rf"$e_2 = {e2:g}$")
 ax.view_init(elev=22, azim=-110)  # looking along the e1 axis from the large-e1 side: the S's face us
 log.info("e2=%g: %d curves, %d fold points on the line", e2, len(curves), len(line))
-gp.save(fig, snakemake.output.pdf, snakemake.output.png)
+gp.save_outputs(fig, snakemake)

@@ -73,4 +73,4 @@ ax.legend(handles=handles, loc="lower right", bbox_to_anchor=(1.0, 0.06), frameo
           framealpha=0.9)
 log.info("grid %d x %d, %d S-shaped cells; boundary at %d of %d e1 values",
          len(e1v), len(e2v), int(s_shape.sum()), int(ok.sum()), len(bnd))
-gp.save(fig, snakemake.output.pdf, snakemake.output.png)
+gp.save_outputs(fig, snakemake)

@@ -107,6 +107,9 @@ def test_end_to_end_tiny(workdir):
     for f in FIGURES:
         p = workdir / f
         assert p.exists() and p.stat().st_size > 1000, f
+    for n in (1, 2, 3, 4):
+        meta = yaml.safe_load((workdir / f"results/figures/fig{n}.meta.json").read_text())
+        assert meta["params"]["rule"] == f"fig{n}" and meta["params"]["inputs"], meta
     for t in ("results/tables/md_fig1.csv", "results/tables/md_fig2.csv",
               "results/tables/fig4_classification.csv", "results/tables/fig4_boundary.csv"):
         assert (workdir / t).exists() and (workdir / (t + ".meta.json")).exists(), t

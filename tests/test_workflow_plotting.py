@@ -13,7 +13,7 @@ def md_table():
         "engine": "edmd", "e1": 0.8, "e2": 0.99, "gamma_dot_star": [0.01, 0.01, 0.02, 0.03],
         "branch": ["lower", "lower", "upper", "unique"], "seed": [0, 1, 0, 0],
         "eta_star": [1.0, 1.2, 2.0, math.nan], "eta_star_err": [0.1, 0.1, 0.2, math.nan],
-        "steady": [True, True, False, False]})
+        "steady": [True, True, False, False], "homogeneous": [True, True, True, None]})
 
 
 def test_seed_average():
@@ -25,6 +25,18 @@ def test_seed_average():
     assert row["n_seeds"] == 2 and bool(row["steady"])
     assert not bool(avg.loc[(0.02, "upper")]["steady"])
     assert math.isnan(avg.loc[(0.03, "unique")]["eta_star"])  # a failed run stays NaN
+    assert bool(avg.loc[(0.03, "unique")]["homogeneous"])      # None (not measured) is not False
+
+
+def test_inhomogeneous_is_hollow():
+    import matplotlib.pyplot as plt
+    df = md_table()
+    df.loc[0:1, "homogeneous"] = False
+    fig, ax = plt.subplots()
+    gp.plot_md(ax, df, "eta_star")
+    labels = ax.get_legend_handles_labels()[1]
+    assert any("not steady or not homogeneous" in lab for lab in labels), labels
+    plt.close(fig)
 
 
 def test_plot_md_and_save(tmp_path):

@@ -5,8 +5,8 @@ Conventions used by every figure script (``workflow/scripts/fig*.py``):
 * Grad's theory: solid lines; unstable branch (dγ̇/dT < 0): dotted; fold points: open circles.
 * Bagnold asymptotes (constant e): dashed, e1 in blue-grey, e2 in brown-grey.
 * Simulations: filled symbols with one-standard-error bars; started on the lower branch: ▲,
-  upper branch: ▼, from the unique state: ●. Runs that did not reach a steady state are drawn
-  hollow.
+  upper branch: ▼, from the unique state: ●. Runs that did not reach a steady state (or, MD,
+  whose profiles are not those of uniform shear) are drawn hollow.
 """
 from __future__ import annotations
 
@@ -111,7 +111,8 @@ def seed_average(md: pd.DataFrame, quantity: str) -> pd.DataFrame:
     """
     keys = ["engine", "e1", "e2", "gamma_dot_star", "branch"]
     if md.empty:
-        return pd.DataFrame(columns=keys + [quantity, f"{quantity}_err", "steady", "n_seeds"])
+        return pd.DataFrame(columns=keys + [quantity, f"{quantity}_err", "steady", "homogeneous",
+                                            "n_seeds"])
     err = f"{quantity}_err"
 
     def agg(g):
@@ -121,8 +122,11 @@ def seed_average(md: pd.DataFrame, quantity: str) -> pd.DataFrame:
         mean = np.nanmean(v) if k else np.nan
         own = np.sqrt(np.nansum(e**2)) / max(k, 1)
         spread = np.nanstd(v, ddof=1) / np.sqrt(k) if k > 1 else 0.0
+        homog = g["homogeneous"] if "homogeneous" in g else pd.Series([True] * len(g))
         return pd.Series({quantity: mean, err: max(own, spread), "n_seeds": int(k),
-                          "steady": bool(g["steady"].astype(bool).all())})
+                          "steady": bool(g["steady"].astype(bool).all()),
+                          # MD only (NaN/None for DSMC): profiles consistent with uniform shear
+                          "homogeneous": bool((homog.astype(object) != False).all())})  # noqa: E712
 
     return md.groupby(keys, as_index=False).apply(agg, include_groups=False).reset_index(drop=True)
 
@@ -140,12 +144,15 @@ def plot_md(ax, md: pd.DataFrame, quantity: str, label_engine=True, branches=Non
         label = {"lower": f"{engine}, started on lower branch",
                  "upper": f"{engine}, started on upper branch",
                  "unique": engine}.get(branch, f"{engine} ({branch})")
-        ok = g["steady"].astype(bool).to_numpy()
+        steady = g["steady"].astype(bool).to_numpy()
+        homog = g["homogeneous"].astype(bool).to_numpy()
+        ok = steady & homog
+        bad = "not steady" if homog[~ok].all() else "not steady or not homogeneous"
         color = BRANCH_COLORS.get(branch, "0.3")
         marker = BRANCH_MARKERS.get(branch, "s")
         yerr = g[f"{quantity}_err"].to_numpy(float)
         yerr = np.where(np.isfinite(yerr), yerr, 0.0)
-        for mask, face, lab in ((ok, color, label), (~ok, "none", f"{label} (not steady)")):
+        for mask, face, lab in ((ok, color, label), (~ok, "none", f"{label} ({bad})")):
             if mask.any():
                 ax.errorbar(g["gamma_dot_star"].to_numpy()[mask], g[quantity].to_numpy(float)[mask],
                             yerr=yerr[mask], fmt=marker, color=color, mfc=face, mec=color,

@@ -1,6 +1,5 @@
 """Fig. 1: T*, dT*, eta* vs gamma_dot* for each (e1, e2) set (columns), theory + Bagnold + MD."""
 import matplotlib.pyplot as plt
-import numpy as np
 import pandas as pd
 
 from granshear import plotting as gp

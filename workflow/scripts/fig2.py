@@ -2,7 +2,6 @@
 Bagnold asymptotes dashed, simulations started on the lower and upper branches. Panel (b) zooms
 into the bistable window on linear axes."""
 import matplotlib.pyplot as plt
-import numpy as np
 import pandas as pd
 
 from granshear import plotting as gp

@@ -1,5 +1,4 @@
 """The S-shape boundary e2_c(e1) for Fig. 4 (rule phase_boundary)."""
-import pandas as pd
 
 from granshear import sshape
 from granshear.config import job_logging

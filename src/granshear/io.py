@@ -84,7 +84,7 @@ def write_table(path, df, meta: dict | None = None) -> None:
     if meta is not None:
         write_json(path.with_name(path.name + ".meta.json"), meta)
     with atomic_path(path) as tmp:
-        df.to_csv(tmp, index=False, float_format="%.17g")
+        df.to_csv(tmp, index=False)  # shortest repr: round-trips exactly, 0.8 stays 0.8
 
 
 def git_commit(start: Path | None = None) -> dict:

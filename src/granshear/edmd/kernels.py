@@ -47,7 +47,8 @@ N_ACC = 16
 ST_TSTOP, ST_MAXCOLL, ST_MAXEVENTS, ST_COLLAPSE = 0, 1, 2, -1
 
 COLLAPSE_DT = 1e-10   # two collisions of a particle closer than this (time units d/v_c) ...
-COLLAPSE_N = 1000     # ... this many times in a row = inelastic collapse
+COLLAPSE_N = 100      # ... this many times in a row = inelastic collapse
+COLLAPSE_VN = 1e-12   # an impact speed this small counts COLLAPSE_N/5 (P ~ 1e-24/T legitimately)
 INF = np.inf
 
 
@@ -597,12 +598,14 @@ def run_events(pos, vel, tloc, cell, head, nxt, prv, tcol, pcol, ccol, tcell, dc
             count[k] += 1
             collapse = False
             for q in (i, k):
-                if t - lastt[q] < COLLAPSE_DT:
+                if imp < COLLAPSE_VN:          # round-off-level impacts: the pair is sticking
+                    rapid[q] += COLLAPSE_N // 5
+                elif t - lastt[q] < COLLAPSE_DT:
                     rapid[q] += 1
-                    if rapid[q] > COLLAPSE_N:
-                        collapse = True
                 else:
                     rapid[q] = 0
+                if rapid[q] > COLLAPSE_N:
+                    collapse = True
                 lastt[q] = t
             if collapse:
                 ip[I_BAD] = i

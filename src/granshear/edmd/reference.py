@@ -100,7 +100,8 @@ def reference_run(pos, vel, L, gd, strain_frac, e1, e2, vc, n_coll, log):
                 if wa == 1:
                     pos[i, 0] += delta
                     vel[i, 0] += gdL
-            pos[i, 0] -= L * math.floor(pos[i, 0] / L)
+            if wa == 1:
+                pos[i, 0] -= L * math.floor(pos[i, 0] / L)
             continue
         i = bi
         k = bk
@@ -109,6 +110,7 @@ def reference_run(pos, vel, L, gd, strain_frac, e1, e2, vc, n_coll, log):
         rx = pos[i, 0] - (pos[k, 0] + bsx * L + bsy * delta)
         ry = pos[i, 1] - (pos[k, 1] + bsy * L)
         rz = pos[i, 2] - (pos[k, 2] + bsz * L)
+        rx -= L * np.rint(rx / L)       # delta(t) may have wrapped by L since the prediction
         r = math.sqrt(rx * rx + ry * ry + rz * rz)
         nx = rx / r
         ny = ry / r

@@ -180,7 +180,8 @@ class System:
             i = int(self.ip[K.I_BAD])
             raise InelasticCollapseError(
                 f"inelastic collapse: particle {i} collided more than {K.COLLAPSE_N} times in a "
-                f"row with less than {K.COLLAPSE_DT:g} time units between collisions "
+                f"row with less than {K.COLLAPSE_DT:g} time units between collisions, or with "
+                f"impact speeds below {K.COLLAPSE_VN:g} "
                 f"(t = {self.time:.6g}, {self.n_collisions} collisions); the event rate diverges, "
                 f"the run is stopped (use a larger restitution coefficient)")
         return st
@@ -237,6 +238,8 @@ class System:
                 self.sync(dt)
                 if self.time >= t_end:
                     break
+                if not np.isfinite(self.key[self.heap[0]]):
+                    break               # nothing will ever happen again (all at rest)
             else:
                 self.sync()
         return self

@@ -1,0 +1,365 @@
+"""EDMD engine: conservation, Maxwell/Enskog, Lees–Edwards, cells vs brute force, calendar,
+reproducibility, collapse and bad input. Fast (seconds); physics-vs-theory runs are in
+test_edmd_physics.py (marked slow where long)."""
+import math
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from granshear import edmd
+from granshear.edmd import InelasticCollapseError, System, enskog_collision_frequency
+from granshear.edmd import kernels as K
+from granshear.edmd.reference import reference_run
+
+
+# ----------------------------------------------------------------------------- helpers
+def _energy_momentum(s):
+    return s.kinetic_energy(), s.momentum()
+
+
+def _matching_prefix(log, ref, rtol=1e-7):
+    """Number of leading collisions with the same pair, time and impact speed (to rtol)."""
+    n = 0
+    for a, b in zip(log, ref):
+        if {int(a[1]), int(a[2])} != {int(b[1]), int(b[2])}:
+            break
+        if abs(a[0] - b[0]) > rtol * (1.0 + abs(b[0])) or abs(a[3] - b[3]) > rtol * (1 + b[3]):
+            break
+        n += 1
+    return n
+
+
+# ----------------------------------------------------------------------------- elastic box
+def test_elastic_unsheared_conservation_and_no_overlap():
+    s = System(500, T_init=1.0, seed=11)
+    E0, P0 = _energy_momentum(s)
+    s.run(n_collisions=100_000)
+    E1, P1 = _energy_momentum(s)
+    assert s.n_collisions == 100_000
+    assert abs(E1 - E0) / E0 < 1e-12
+    assert np.all(np.abs(P1 - P0) < 1e-10 * math.sqrt(2 * E0 * s.N))
+    assert s.min_distance() > 1.0 - 1e-9            # all pairs, periodic minimum image
+    assert s.check_calendar()
+    pos = s.positions()
+    assert pos.min() >= 0.0 and pos.max() <= s.L
+
+
+def test_maxwell_distribution_from_monoenergetic_start():
+    """Start with |v| = const (far from Maxwell); after ~20 collisions/particle v_x is Gaussian."""
+    N = 1000
+    rng = np.random.default_rng(5)
+    u = rng.standard_normal((N, 3))
+    u /= np.linalg.norm(u, axis=1)[:, None]
+    u -= u.mean(axis=0)
+    u *= math.sqrt(3.0 / np.mean(np.sum(u * u, axis=1)))     # T = 1
+    s = System(N, T_init=1.0, seed=5, velocities=u)
+    assert stats.kstest(s.velocities().ravel(), "norm").pvalue < 1e-6   # not Maxwellian at start
+    s.run(n_collisions=20 * N)
+    T = s.temperature()
+    v = s.velocities().ravel() / math.sqrt(T)
+    assert stats.kstest(v, "norm").pvalue > 1e-3
+    # kurtosis of a Maxwellian component: 3
+    assert abs(stats.kurtosis(v, fisher=False) - 3.0) < 0.15
+
+
+def test_enskog_collision_frequency_1_percent():
+    """omega = 4 n chi sqrt(pi T) with n -> (N-1)/V for a tagged particle, chi Carnahan–Starling."""
+    N = 2000
+    s = System(N, T_init=1.0, seed=2)
+    s.run(n_collisions=10 * N)            # equilibrate
+    t0, c0 = s.time, s.n_collisions
+    s.run(n_collisions=150_000)
+    omega = 2.0 * (s.n_collisions - c0) / (N * (s.time - t0))
+    expect = enskog_collision_frequency(1.0, s.phi) * (N - 1) / N
+    print(f"collision frequency MD/Enskog = {omega / expect:.4f}")
+    assert abs(omega / expect - 1.0) < 0.01
+
+
+# ----------------------------------------------------------------------------- Lees–Edwards
+@pytest.mark.parametrize("strain0", [0.0, (10**6, 0.3), (10**15, 0.3), 123456.75])
+@pytest.mark.parametrize("direction", [+1, -1])
+def test_lees_edwards_reimaging(strain0, direction):
+    """A particle crossing y = L (y = 0) re-enters at y = 0 (L) with x -/+ delta and v_x -/+ gd L."""
+    L, gd = 10.0, 0.3
+    y0 = 9.9 if direction > 0 else 0.1
+    pos = [[5.0, y0, 5.0], [1.0, 5.0, 1.0]]
+    vel = [[0.2, direction * 1.0, 0.0], [0.0, 0.0, 0.0]]
+    s = System(2, box=L, gamma_dot=gd, e1=1.0, e2=1.0, strain=strain0, positions=pos,
+               velocities=vel)
+    frac0 = strain0[1] if isinstance(strain0, tuple) else strain0 - math.floor(strain0)
+    s.run(t=0.2)
+    assert s.time == pytest.approx(0.2, abs=1e-15)
+    tc = 0.1                                   # crossing time
+    delta = L * ((frac0 + gd * tc) % 1.0)
+    x = pos[0][0] + 0.2 * tc - direction * delta + (0.2 - direction * gd * L) * (0.2 - tc)
+    x %= L
+    p = s.positions()[0]
+    v = s.velocities()[0]
+    assert p[1] == pytest.approx(0.1 if direction > 0 else L - 0.1, abs=1e-12)
+    assert p[0] == pytest.approx(x, abs=1e-9)
+    assert v[0] == pytest.approx(0.2 - direction * gd * L, abs=1e-12)
+    # peculiar velocity is continuous across the boundary (V_x = V_x0 - gd v_y t in free flight)
+    V = s.peculiar_velocities()[0]
+    assert V[0] == pytest.approx(0.2 - gd * y0 - gd * direction * 0.2, abs=1e-12)
+    # strain bookkeeping: the integer part is exact, the fraction moved by gd * t
+    periods = strain0[0] if isinstance(strain0, tuple) else math.floor(strain0)
+    assert s.strain_periods == periods
+    assert s.fp[K.F_F0] == pytest.approx((frac0 + gd * 0.2) % 1.0, abs=1e-14)
+
+
+def test_offset_after_strain_1e6():
+    """Strain 10^6 reached through many rebased chunks: delta = L frac(gd t) to ~1e-9 L."""
+    L = 10.0
+    s = System(2, box=L, gamma_dot=1.0, positions=[[1, 2, 3], [6, 7, 8]],
+               velocities=[[0, 0, 0.0], [0, 0, 0.0]])
+    n = 0
+    total = 0.0
+    import fractions
+    exact = fractions.Fraction(0)
+    while n < 2000:                      # 2000 chunks of 500.123 time units = strain 1.0e6
+        dt = 500.123
+        s.advance(dt, 1)
+        s.sync(dt)
+        exact += fractions.Fraction(dt)
+        total += dt
+        n += 1
+    frac_exact = float(exact - math.floor(exact))
+    assert s.strain_periods == math.floor(exact)
+    assert abs(s.offset - L * frac_exact) < 1e-8 * L
+    assert s.strain == pytest.approx(float(exact), rel=1e-15)
+
+
+# ----------------------------------------------------------------------------- cells vs brute force
+@pytest.mark.parametrize("gd,e1,e2,strain", [(0.0, 1.0, 1.0, 0.0), (0.5, 1.0, 1.0, 0.37),
+                                              (0.6, 0.8, 0.95, (10**9, 0.9)),
+                                              (1.5, 0.9, 0.9, 0.0)])
+def test_cells_match_brute_force_reference(gd, e1, e2, strain):
+    """Same collision sequence (pairs, times, impact speeds) as the O(N^2 * 27 images) reference,
+    until chaos amplifies round-off (differences grow from 1e-16 exponentially)."""
+    N, M = 60, 150
+    s = System(N, gamma_dot=gd, e1=e1, e2=e2, T_init=1.0, seed=3, log_collisions=M,
+               strain=strain)
+    pos0, vel0, f0 = s.pos.copy(), s.vel.copy(), float(s.fp[K.F_F0])
+    s.run(n_collisions=M)
+    log = s.collision_log()
+    ref = np.zeros((M, 4))
+    reference_run(pos0, vel0, s.L, gd, f0, e1, e2, 1.0, M, ref)
+    n = _matching_prefix(log, ref)
+    print(f"gd={gd}: {n} of {M} collisions identical; LE column shifts {s.acc[K.A_NSHIFT]:.0f}")
+    assert n >= 50
+
+
+@pytest.mark.parametrize("gd,e1,e2", [(0.0, 1.0, 1.0), (0.8, 0.8, 0.95)])
+def test_next_collision_equals_brute_force_along_run(gd, e1, e2):
+    """Chaos-free check of the calendar: from 300 successive states of one run, the engine's next
+    collision (pair and time) is the brute-force earliest one over all pairs and 27 images."""
+    s = System(60, gamma_dot=gd, e1=e1, e2=e2, T_init=1.0, seed=8, log_collisions=400)
+    s.run(n_collisions=50)
+    ref = np.zeros((1, 4))
+    for _ in range(300):
+        pos0, vel0 = s.positions(), s.velocities()
+        t_ref = s.time + reference_run(pos0, vel0, s.L, gd, float(s.fp[K.F_F0]), e1, e2, 1.0, 1,
+                                       ref)
+        s.run(n_collisions=1)
+        last = s.collision_log()[-1]
+        assert {int(last[1]), int(last[2])} == {int(ref[0, 1]), int(ref[0, 2])}
+        assert last[0] == pytest.approx(t_ref, rel=1e-11, abs=1e-11)
+        assert last[3] == pytest.approx(ref[0, 3], rel=1e-9)
+
+
+def test_cell_size_does_not_change_dynamics():
+    """Different cell sizes give the same trajectory (to round-off, before chaos)."""
+    logs = []
+    for cs in (1.0, 2.3, 4.0):
+        s = System(300, gamma_dot=0.4, e1=0.9, e2=0.7, T_init=1.0, seed=9, cell_size=cs,
+                   log_collisions=200)
+        s.run(n_collisions=200)
+        logs.append(s.collision_log())
+    assert _matching_prefix(logs[0], logs[1]) >= 100
+    assert _matching_prefix(logs[0], logs[2]) >= 100
+
+
+def test_calendar_consistent_during_sheared_run():
+    s = System(400, gamma_dot=0.3, e1=0.8, e2=0.99, T_init=1.0, seed=4)
+    for _ in range(5):
+        s.run(n_collisions=2000)
+        assert s.check_calendar()
+        assert s.min_distance() > 1.0 - 1e-9
+        p = s.positions()
+        assert p.min() >= 0.0 and p.max() <= s.L     # y folded into the box at all times
+
+
+def test_heap_update_random():
+    rng = np.random.default_rng(0)
+    n = 257
+    key = rng.random(n)
+    heap = np.zeros(n, np.int64)
+    hpos = np.zeros(n, np.int64)
+    K.heap_build(heap, hpos, key)
+    for _ in range(5000):
+        e = int(rng.integers(n))
+        key[e] = rng.random() if rng.random() < 0.9 else np.inf
+        K.heap_update(e, heap, hpos, key)
+    assert K.heap_check(heap, hpos, key)
+    assert key[heap[0]] == key.min()
+
+
+def test_pair_time_citardauq_and_overlap():
+    pos = np.array([[0.0, 0.0, 0.0], [3.0, 0.0, 0.0]])
+    vel = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    tl = np.zeros(2)
+    assert K.pair_time(0, 1, 0.0, 0.0, pos, vel, tl, 100.0, 0.0) == pytest.approx(2.0, rel=1e-15)
+    # grazing approach far away: stable root (no cancellation)
+    pos[1] = [1e6, 1.0 - 1e-9, 0.0]
+    t = K.pair_time(0, 1, 0.0, 0.0, pos, vel, tl, 1e7, 0.0)
+    r = pos[1] - (pos[0] + vel[0] * t)
+    assert abs(np.linalg.norm(r) - 1.0) < 1e-9
+    # overlapping and approaching: collide at once; overlapping and separating: never
+    pos[1] = [0.9, 0.0, 0.0]
+    assert K.pair_time(0, 1, 0.5, 0.0, pos, vel, np.array([0.5, 0.5]), 100.0, 0.0) == 0.5
+    vel[0] = [-1.0, 0.0, 0.0]
+    assert K.pair_time(0, 1, 0.0, 0.0, pos, vel, tl, 100.0, 0.0) == np.inf
+
+
+# ----------------------------------------------------------------------------- sheared energy balance
+def test_elastic_sheared_energy_balance():
+    """Elastic gas under shear heats: dK = -gd V (int P^k_xy dt + P^c_xy dt), exactly per chunk."""
+    s = System(500, gamma_dot=0.1, e1=1.0, e2=1.0, T_init=1.0, seed=7)
+    T = [s.temperature()]
+    s.read_acc()
+    K0 = s.kinetic_energy(peculiar=True)
+    balance = 0.0
+    pxy = []
+    ts = [0.0]
+    for _ in range(30):
+        dt = 2.0
+        s.advance(dt, 10**9)
+        s.sync(dt)
+        a = s.read_acc()
+        balance += -0.1 * (a[K.A_KXY] + a[K.A_CXY])
+        pxy.append((a[K.A_KXY] + a[K.A_CXY]) / (s.L ** 3 * dt))
+        T.append(s.temperature())
+        ts.append(s.time)
+    K1 = s.kinetic_energy(peculiar=True)
+    assert abs((K1 - K0) - balance) < 1e-9 * K1
+    T = np.array(T)
+    assert T[-1] > T[0] * 1.2                         # it heats
+    # dT/dt = -(2/3n) gd P_xy along the run (time-averaged P_xy over each interval)
+    n = s.N / s.L ** 3
+    dTdt = np.diff(T) / np.diff(ts)
+    pred = -(2.0 / (3.0 * n)) * 0.1 * np.array(pxy)
+    assert np.allclose(dTdt, pred, rtol=1e-8, atol=1e-12)
+    assert np.all(np.array(pxy) < 0)
+
+
+def test_kinetic_stress_integral_matches_free_flight():
+    """The analytic stream integral of V_x V_y equals the quadrature of snapshots (no collisions)."""
+    L, gd = 20.0, 0.5
+    pos = [[3.0, 4.0, 5.0], [15.0, 12.0, 15.0]]
+    vel = [[0.3 + gd * 4.0, 0.7, 0.1], [-0.3 + gd * 12.0, 0.2, 0.4]]
+    s = System(2, box=L, gamma_dot=gd, positions=pos, velocities=vel)
+    s.read_acc()
+    ts = np.linspace(0.0, 3.0, 3001)
+    vals = []
+    for i in range(len(ts)):
+        if i:
+            s.advance(ts[i] - ts[i - 1], 10)
+            s.sync(ts[i] - ts[i - 1])
+            a = s.acc.copy()
+        V = s.peculiar_velocities()
+        vals.append(np.sum(V[:, 0] * V[:, 1]))
+    quad = np.trapezoid(vals, ts)
+    assert s.acc[K.A_KXY] == pytest.approx(quad, rel=1e-6)
+
+
+# ----------------------------------------------------------------------------- collapse, input, repro
+def test_inelastic_collapse_raises_not_hangs():
+    """Three collinear spheres with e < 7 - 4 sqrt(3): infinitely many collisions in finite time."""
+    pos = [[3.0, 5.0, 5.0], [5.0, 5.0, 5.0], [7.0, 5.0, 5.0]]
+    vel = [[1.0, 0.0, 0.0], [0.0, 0.0, 0.0], [-1.0, 0.0, 0.0]]
+    s = System(3, box=12.0, e1=0.05, e2=0.05, positions=pos, velocities=vel)
+    with pytest.raises(InelasticCollapseError, match="inelastic collapse"):
+        s.run(n_collisions=10**7)
+    # asymmetric start (not simultaneous triple contacts): the same
+    vel = [[1.0, 0.0, 0.0], [0.1, 0.0, 0.0], [-1.0, 0.0, 0.0]]
+    s = System(3, box=12.0, e1=0.05, e2=0.05, positions=pos, velocities=vel)
+    with pytest.raises(InelasticCollapseError, match="inelastic collapse"):
+        s.run(n_collisions=10**7)
+    # and through the public API: a dense, very inelastic gas
+    with pytest.raises(InelasticCollapseError):
+        edmd.run_shear(0.05, 0.05, 1e-3, n_particles=200, phi=0.3, T_init=1.0,
+                       collisions_per_particle=10**5)
+
+
+def test_run_shear_reproducible_bit_for_bit():
+    kw = dict(n_particles=200, collisions_per_particle=30, seed=42)
+    a = edmd.run_shear(0.8, 0.99, 0.02, T_init=0.05, **kw).to_dict()
+    b = edmd.run_shear(0.8, 0.99, 0.02, T_init=0.05, **kw).to_dict()
+    c = edmd.run_shear(0.8, 0.99, 0.02, T_init=0.05, **{**kw, "seed": 43}).to_dict()
+    for d in (a, b, c):
+        d.pop("wall_seconds")
+        d["extra"].pop("collisions_per_second")
+    assert a == b
+    assert a["T"] != c["T"]
+
+
+def test_run_shear_fields_filled():
+    r = edmd.run_shear(0.9, 0.9, 0.05, n_particles=300, collisions_per_particle=100, seed=1)
+    for k in ("T", "T_err", "dT", "eta", "eta_err", "P_xy_kinetic", "P_xy_collisional",
+              "P_yy_minus_P_zz", "collision_frequency", "fraction_above", "zeta"):
+        assert np.isfinite(getattr(r, k)), k
+    assert r.n_collisions == 300 * 100
+    assert r.wall_seconds > 0
+    assert r.P_xy_kinetic < 0 and r.P_xy_collisional < 0 and r.eta > 0
+    assert r.homogeneous in (True, False)
+    assert "profiles" in r.extra and len(r.extra["profiles"]["density"]) == r.extra["profiles"]["n_bins"]
+    assert r.T_init == pytest.approx(r.extra["T_grad_init"])
+
+
+def test_run_shear_flags_unsteady_run():
+    """An elastic gas under shear heats forever: the run must say it never became steady."""
+    r = edmd.run_shear(1.0, 1.0, 0.1, n_particles=300, collisions_per_particle=60, T_init=0.2,
+                       seed=0)
+    assert r.steady is False
+    assert any(f.startswith("not_steady") or f.startswith("drift") for f in r.flags)
+
+
+@pytest.mark.parametrize("kw,match", [
+    (dict(n_particles=1), "n_particles"),
+    (dict(n_particles=10**9), "n_particles"),
+    (dict(n_particles=2.5), "n_particles"),
+    (dict(phi=0.0), "phi"),
+    (dict(phi=0.35), "phi"),
+    (dict(phi=float("nan")), "phi"),
+    (dict(gamma_dot=-0.1), "gamma_dot"),
+    (dict(gamma_dot=float("inf")), "gamma_dot"),
+    (dict(collisions_per_particle=0), "collisions_per_particle"),
+    (dict(collisions_per_particle=-3), "collisions_per_particle"),
+    (dict(e1=1.2), "e1"),
+    (dict(e2=0.0), "e2"),
+    (dict(e1=float("nan")), "e1"),
+    (dict(T_init=-1.0), "T_init"),
+    (dict(seed=-1), "seed"),
+    (dict(bogus=1), "bogus"),
+    (dict(n_particles=20, phi=0.3), "n_particles"),
+])
+def test_run_shear_bad_input(kw, match):
+    args = dict(e1=0.9, e2=0.9, gamma_dot=0.05, n_particles=100, collisions_per_particle=10)
+    args.update(kw)
+    e1, e2, gd = args.pop("e1"), args.pop("e2"), args.pop("gamma_dot")
+    with pytest.raises(ValueError, match=match):
+        edmd.run_shear(e1, e2, gd, **args)
+
+
+def test_run_shear_needs_T_init_when_ambiguous_or_elastic():
+    with pytest.raises(ValueError, match="T_init"):
+        edmd.run_shear(1.0, 1.0, 0.1, n_particles=100, collisions_per_particle=1)
+    from granshear import theory
+    from granshear.sshape import fold_points
+    f = fold_points(0.8, 0.99, 0.01)
+    if len(f) == 2:
+        gd = float(np.sqrt(f[0].gamma_dot * f[1].gamma_dot))
+        assert theory.temperatures_at(0.8, 0.99, gd).size == 3
+        with pytest.raises(ValueError, match="bistable"):
+            edmd.run_shear(0.8, 0.99, gd, n_particles=100, collisions_per_particle=1)

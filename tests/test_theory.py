@@ -201,3 +201,10 @@ def test_chi_rescales_rates():
     np.testing.assert_allclose(b.dT, a.dT, rtol=1e-14)
     with pytest.raises(ValueError, match="chi"):
         th.steady_state(0.8, 0.99, T, chi=0.9)
+
+
+def test_temperatures_at_with_chi():
+    g = 0.02
+    T1 = th.temperatures_at(0.8, 0.8, g)
+    Tc = th.temperatures_at(0.8, 0.8, g, chi=1.1)
+    np.testing.assert_allclose(Tc, T1 / 1.1**2, rtol=1e-12)  # Bagnold: T ∝ (γ̇/χ)²

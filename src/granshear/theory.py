@@ -277,10 +277,11 @@ def bagnold(e, gamma_dot, phi=0.01) -> Bagnold:
 LOG_T_RANGE = (np.log(1e-10), np.log(1e10))
 
 
-def temperatures_at(e1, e2, gamma_dot, phi=0.01, v_c=1.0, rtol=1e-13) -> np.ndarray:
+def temperatures_at(e1, e2, gamma_dot, phi=0.01, v_c=1.0, rtol=1e-13, chi=1.0) -> np.ndarray:
     """All T with γ̇(T) = ``gamma_dot`` (sorted): one value, or three inside the bistable window.
 
-    Solved on each monotonic piece of γ̇(T) between fold points by Brent's method.
+    Solved on each monotonic piece of γ̇(T) between fold points by Brent's method (χ moves no
+    fold in T, see :func:`steady_state`).
     """
     from .sshape import fold_points  # local import: sshape builds on this module
 
@@ -291,7 +292,7 @@ def temperatures_at(e1, e2, gamma_dot, phi=0.01, v_c=1.0, rtol=1e-13) -> np.ndar
         + [LOG_T_RANGE[1]]
 
     def f(u):
-        return float(np.log(steady_state(e1, e2, np.exp(u), phi, v_c).gamma_dot)) - lg
+        return float(np.log(steady_state(e1, e2, np.exp(u), phi, v_c, chi).gamma_dot)) - lg
 
     roots = []
     for a, b in zip(knots[:-1], knots[1:]):

@@ -48,6 +48,16 @@ md:
     sets:
       - {e1: 0.80, e2: 0.99, branches: [lower, upper], gamma_dot: [0.0143]}
       - {e1: 0.80, e2: 0.99, branches: [unique], gamma_dot: [0.005]}
+  compare:
+    engines:
+      edmd: {n_particles: 108, collisions_per_particle: 20}
+      dsmc: {n_particles: 500, collisions_per_particle: 50}
+    seeds: [0]
+    runtime_min: 5
+    mem_mb: 500
+    sets:
+      - {e1: 0.80, e2: 0.80, branches: [unique], gamma_dot: [0.02]}
+      - {e1: 0.80, e2: 0.99, branches: [lower, upper], gamma_dot: [0.0142]}
   warmup:
     n_particles: 64
     collisions_per_particle: 2

@@ -74,6 +74,19 @@ md:
         e2: 0.99
         branches: [unique]
         gamma_dot: [0.004, 0.008, 0.03, 0.06]
+  compare:                # supplementary figure: every point run by every engine listed here
+    engines:
+      edmd: {n_particles: 2000, collisions_per_particle: 2000}
+      dsmc: {n_particles: 10000, collisions_per_particle: 2000}
+    seeds: [0]
+    runtime_min: 60
+    mem_mb: 1000
+    sets:
+      - {e1: 0.80, e2: 0.80, branches: [unique], gamma_dot: [0.02]}
+      - {e1: 0.90, e2: 0.90, branches: [unique], gamma_dot: [0.02]}
+      - {e1: 0.99, e2: 0.80, branches: [unique], gamma_dot: [0.01]}
+      - {e1: 0.80, e2: 0.95, branches: [unique], gamma_dot: [0.02]}
+      - {e1: 0.80, e2: 0.99, branches: [lower, upper], gamma_dot: [0.0142]}
   warmup:                 # compiles each engine's numba kernels once, before the real runs
     n_particles: 64
     collisions_per_particle: 2

@@ -127,6 +127,53 @@ $defs:
         description: "a list of simulated sets (may be empty: no simulation symbols)"
         items: {$ref: "#/$defs/md_set"}
 
+  engine_size:
+    type: object
+    additionalProperties: false
+    required: [n_particles, collisions_per_particle]
+    description: "{n_particles: integer >= 2, collisions_per_particle: number > 0}"
+    properties:
+      n_particles: {type: integer, minimum: 2, description: "an integer >= 2"}
+      collisions_per_particle:
+        type: number
+        exclusiveMinimum: 0
+        description: "a number > 0 (total collisions per particle of one run, transient included)"
+  md_compare:
+    type: object
+    additionalProperties: false
+    required: [engines, sets]
+    description: "the engine comparison: every point is run by every engine listed under 'engines'"
+    properties:
+      engines:
+        type: object
+        additionalProperties: false
+        minProperties: 1
+        description: "sizes per engine, keys among 'edmd', 'dsmc'"
+        properties:
+          edmd: {$ref: "#/$defs/engine_size"}
+          dsmc: {$ref: "#/$defs/engine_size"}
+      seeds:
+        type: array
+        minItems: 1
+        uniqueItems: true
+        default: [0]
+        description: "a non-empty list of distinct integers >= 0"
+        items: {type: integer, minimum: 0, description: "an integer >= 0"}
+      runtime_min:
+        type: number
+        exclusiveMinimum: 0
+        default: 60
+        description: "a number > 0: wall-time request of one run in minutes (cluster schedulers)"
+      mem_mb:
+        type: integer
+        minimum: 100
+        default: 1000
+        description: "an integer >= 100: memory request of one run in MB"
+      sets:
+        type: array
+        description: "a list of compared sets (may be empty: no comparison figure)"
+        items: {$ref: "#/$defs/md_set"}
+
 properties:
   phi:
     type: number
@@ -197,10 +244,11 @@ properties:
     type: object
     additionalProperties: false
     default: {}
-    description: "simulations overlaid on the figures: keys fig1, fig2"
+    description: "simulations: keys fig1, fig2 (overlaid on those figures), compare (engine comparison), warmup"
     properties:
       fig1: {$ref: "#/$defs/md_figure"}
       fig2: {$ref: "#/$defs/md_figure"}
+      compare: {$ref: "#/$defs/md_compare"}
       warmup:
         type: object
         additionalProperties: false

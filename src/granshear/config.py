@@ -23,7 +23,7 @@ import numpy as np
 
 BRANCHES = ("lower", "upper", "unique")
 ENGINES = ("edmd", "dsmc")
-MD_FIGURES = ("fig1", "fig2")
+MD_FIGURES = ("fig1", "fig2", "compare")  # "compare": every point run by several engines
 
 
 class ConfigError(ValueError):
@@ -161,6 +161,20 @@ def md_enabled(config: dict, fig: str) -> bool:
     return any(s.get("gamma_dot") for s in md.get("sets", []))
 
 
+def fig_engines(md: dict) -> list[str]:
+    """The engines of one simulation block: its ``engines`` mapping (compare) or its ``engine``."""
+    if "engines" in md:
+        return [e for e in ENGINES if e in md["engines"]]
+    return [md.get("engine", "edmd")]
+
+
+def md_settings(config: dict, fig: str, engine: str) -> dict:
+    """The run settings of ``fig``'s simulations with ``engine`` (per-engine sizes override)."""
+    md = dict(config["md"][fig])
+    md.update((md.pop("engines", None) or {}).get(engine, {}))
+    return md
+
+
 def md_jobs(config: dict, fig: str) -> list[dict]:
     """One dict per simulation of figure ``fig``: engine, e1, e2, gamma_dot, branch, seed (strings).
 
@@ -169,24 +183,25 @@ def md_jobs(config: dict, fig: str) -> list[dict]:
     if not md_enabled(config, fig):
         return []
     md = config["md"][fig]
-    engine = md.get("engine", "edmd")
     jobs, seen = [], set()
-    for s in md["sets"]:
-        for gd in s.get("gamma_dot", []):
-            for branch in s.get("branches", ["unique"]):
-                for seed in md.get("seeds", [0]):
-                    job = dict(engine=engine, e1=fmt(s["e1"]), e2=fmt(s["e2"]),
-                               gamma_dot=fmt(gd), branch=branch, seed=str(int(seed)))
-                    k = tuple(job.values())
-                    if k not in seen:
-                        seen.add(k)
-                        jobs.append(job)
+    for engine in fig_engines(md):
+        for s in md["sets"]:
+            for gd in s.get("gamma_dot", []):
+                for branch in s.get("branches", ["unique"]):
+                    for seed in md.get("seeds", [0]):
+                        job = dict(engine=engine, e1=fmt(s["e1"]), e2=fmt(s["e2"]),
+                                   gamma_dot=fmt(gd), branch=branch, seed=str(int(seed)))
+                        k = tuple(job.values())
+                        if k not in seen:
+                            seen.add(k)
+                            jobs.append(job)
     return jobs
 
 
 def md_engines(config: dict) -> list[str]:
     """Engines named by figures that run simulations (for the JIT warm-up jobs)."""
-    return sorted({config["md"][f].get("engine", "edmd") for f in MD_FIGURES if md_enabled(config, f)})
+    return sorted({e for f in MD_FIGURES if md_enabled(config, f)
+                   for e in fig_engines(config["md"][f])})
 
 
 # --------------------------------------------------------------------------------------------

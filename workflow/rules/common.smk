@@ -2,7 +2,7 @@
 import importlib.util
 from pathlib import Path
 
-from granshear.config import curve_sets, fmt, grid, md_enabled, md_engines, md_jobs
+from granshear.config import curve_sets, fmt, grid, md_enabled, md_engines, md_jobs, md_settings
 
 
 wildcard_constraints:
@@ -12,7 +12,7 @@ wildcard_constraints:
     branch=r"lower|upper|unique",
     engine=r"edmd|dsmc",
     seed=r"[0-9]+",
-    fig=r"fig[12]",
+    fig=r"fig[12]|compare",
 
 
 # The package sources a result depends on. Listing them as inputs makes Snakemake rerun the
@@ -60,8 +60,8 @@ def md_table_path(fig):
 
 
 def md_cfg(wildcards):
-    """The simulation settings of the figure a run_md job belongs to."""
-    return config["md"][wildcards.fig]
+    """The simulation settings of the figure (and engine) a run_md job belongs to."""
+    return md_settings(config, wildcards.fig, wildcards.engine)
 
 
 def md_input(fig):

@@ -82,3 +82,26 @@ rule fig4:
         **FIG_RESOURCES,
     script:
         "../scripts/fig4.py"
+
+
+rule fig_compare:
+    """Supplementary: theory vs DSMC vs MD at the same state points, and the table of ratios."""
+    input:
+        PLOT_SOURCES,
+        pkg_sources("compare", "theory"),
+        md=md_table_path("compare"),
+    params:
+        phi=PHI,
+    output:
+        pdf="results/figures/compare.pdf",
+        png=report("results/figures/compare.png", caption="../report/compare.rst",
+                   category="Figures"),
+        meta="results/figures/compare.meta.json",
+        table="results/tables/compare_ratios.csv",
+    log:
+        "results/logs/figures/compare.log",
+    threads: 1
+    resources:
+        **FIG_RESOURCES,
+    script:
+        "../scripts/fig_compare.py"

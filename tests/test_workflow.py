@@ -58,12 +58,13 @@ def test_dry_run_resolves(workdir, extra):
     assert r.returncode == 0, r.stdout + r.stderr
     counts = job_counts(r.stdout)
     cfg = load("config.yaml") if not extra else load("ci.yaml")
-    n_md = len(gcfg.md_jobs(cfg, "fig1")) + len(gcfg.md_jobs(cfg, "fig2"))
+    n_md = sum(len(gcfg.md_jobs(cfg, f)) for f in gcfg.MD_FIGURES)
     assert counts.get("run_md", 0) == n_md
+    assert counts.get("warmup_numba", 0) == len(gcfg.md_engines(cfg))
     sets = {*gcfg.curve_sets(cfg, "fig1"), *gcfg.curve_sets(cfg, "fig2"), *gcfg.curve_sets(cfg, "fig3")}
     assert counts["theory_curve"] == len(sets)
     for rule in ("fig1", "fig2", "fig3", "fig4", "phase_classification", "phase_boundary",
-                 "fold_line", "warmup_numba", "all"):
+                 "fold_line", "all"):
         assert counts[rule] == 1, (rule, counts)
 
 

@@ -193,7 +193,7 @@ def test_calendar_consistent_during_sheared_run():
 def test_heap_update_random():
     rng = np.random.default_rng(0)
     n = 257
-    key = rng.random(n)
+    key = np.concatenate([rng.random(n), np.zeros(n)])
     heap = np.zeros(n, np.int64)
     hpos = np.zeros(n, np.int64)
     K.heap_build(heap, hpos, key)
@@ -202,24 +202,33 @@ def test_heap_update_random():
         key[e] = rng.random() if rng.random() < 0.9 else np.inf
         K.heap_update(e, heap, hpos, key)
     assert K.heap_check(heap, hpos, key)
-    assert key[heap[0]] == key.min()
+    assert key[heap[0]] == key[:n].min()
+
+
+def _rows(pos, vel, t=(0.0, 0.0)):
+    R = np.zeros((len(pos), 8))
+    R[:, 0:3] = pos
+    R[:, 3:6] = vel
+    R[:, 6] = t
+    return R
 
 
 def test_pair_time_citardauq_and_overlap():
-    pos = np.array([[0.0, 0.0, 0.0], [3.0, 0.0, 0.0]])
-    vel = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
-    tl = np.zeros(2)
-    assert K.pair_time(0, 1, 0.0, 0.0, pos, vel, tl, 100.0, 0.0) == pytest.approx(2.0, rel=1e-15)
+    def pt(pos, vel, t=0.0, tl=(0.0, 0.0), L=100.0):
+        R = _rows(pos, vel, tl)
+        return K.pair_time(0, 1, t, 0.0, R, R, R, L, 0.0)
+
+    vel = [[1.0, 0.0, 0.0], [0.0, 0.0, 0.0]]
+    assert pt([[0.0, 0.0, 0.0], [3.0, 0.0, 0.0]], vel) == pytest.approx(2.0, rel=1e-15)
     # grazing approach far away: stable root (no cancellation)
-    pos[1] = [1e6, 1.0 - 1e-9, 0.0]
-    t = K.pair_time(0, 1, 0.0, 0.0, pos, vel, tl, 1e7, 0.0)
-    r = pos[1] - (pos[0] + vel[0] * t)
+    pos = [[0.0, 0.0, 0.0], [1e6, 1.0 - 1e-9, 0.0]]
+    t = pt(pos, vel, L=1e7)
+    r = np.array(pos[1]) - np.array(vel[0]) * t
     assert abs(np.linalg.norm(r) - 1.0) < 1e-9
     # overlapping and approaching: collide at once; overlapping and separating: never
-    pos[1] = [0.9, 0.0, 0.0]
-    assert K.pair_time(0, 1, 0.5, 0.0, pos, vel, np.array([0.5, 0.5]), 100.0, 0.0) == 0.5
-    vel[0] = [-1.0, 0.0, 0.0]
-    assert K.pair_time(0, 1, 0.0, 0.0, pos, vel, tl, 100.0, 0.0) == np.inf
+    pos = [[0.0, 0.0, 0.0], [0.9, 0.0, 0.0]]
+    assert pt(pos, vel, t=0.5, tl=(0.5, 0.5)) == 0.5
+    assert pt(pos, [[-1.0, 0.0, 0.0], [0.0, 0.0, 0.0]]) == np.inf
 
 
 # ----------------------------------------------------------------------------- sheared energy balance

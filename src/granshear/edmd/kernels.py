@@ -5,15 +5,18 @@ tested from Python. Units m = d = v_c = 1 (see :mod:`granshear`).
 
 State layout (arrays owned by :class:`granshear.edmd.system.System`)
 --------------------------------------------------------------------
-pos[N,3], vel[N,3]  position at the particle's own time tloc[i], lab-frame velocity
+pos[N,8]            one cache line per particle: x, y, z (at the particle's own time), lab-frame
+                    vx, vy, vz, own time t, padding. (The ``vel`` and ``tloc`` arguments of the
+                    kernels are the same array, kept in the signatures for readability.)
 cell[N]             flat cell index c = cx + nc*(cy + nc*cz); head[nc^3], nxt[N], prv[N] the
                     doubly linked cell lists
 tcol, pcol, ccol    each particle's best collision candidate: time, partner, partner's collision
                     counter when it was predicted (the candidate is stale if count[partner] moved)
 tcell, dcell        next cell-crossing time and direction (0:+x 1:-x 2:+y 3:-y 4:+z 5:-z)
 count[N]            collisions suffered by each particle (invalidation counters)
-heap, hpos, key     binary min-heap of N+1 entries keyed by particle: key[i] = min(tcol, tcell);
-                    entry N is the global Lees–Edwards column-shift event
+heap, hpos, key     4-ary min-heap of N+1 entries keyed by particle: key[i] = min(tcol, tcell);
+                    entry N is the global Lees–Edwards column-shift event; key has 2(N+1)
+                    slots (see heap_update)
 lastt, rapid        time of the last collision and the number of consecutive collisions closer than
                     COLLAPSE_DT (inelastic-collapse detector)
 fp (float64)        see the F_* indices; ip (int64) see the I_*; acc (float64) the A_* accumulators
@@ -52,22 +55,27 @@ COLLAPSE_VN = 1e-12   # an impact speed this small counts COLLAPSE_N/5 (P ~ 1e-2
 INF = np.inf
 
 
+# Helpers are compiled with _nrt=False: they never allocate, and without it every call that
+# passes arrays pays NRT reference counting (two atomic operations per array argument, measured
+# ~11 ns per array per call: 185 ns for a 16-array call vs 1.2 ns without). That was 4/5 of the
+# event cost. Only the top-level kernels (run_events, predict_all, ...) allocate and keep the NRT.
+
 # --------------------------------------------------------------------------- pair prediction
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", _nrt=False)
 def pair_time(i, k, t, delta, pos, vel, tloc, L, gdL):
     """Absolute time of the next contact of i and k after t (inf if none), Lees–Edwards image.
 
     Citardauq root t = c / (-b + sqrt(b^2 - a c)) of |dr + dv t|^2 = 1 (stable for small c). A pair
     that overlaps (c < 0) while approaching (b < 0) collides at once (returns t).
     """
-    dti = t - tloc[i]
-    dtk = t - tloc[k]
-    dx = (pos[k, 0] + vel[k, 0] * dtk) - (pos[i, 0] + vel[i, 0] * dti)
-    dy = (pos[k, 1] + vel[k, 1] * dtk) - (pos[i, 1] + vel[i, 1] * dti)
-    dz = (pos[k, 2] + vel[k, 2] * dtk) - (pos[i, 2] + vel[i, 2] * dti)
-    dvx = vel[k, 0] - vel[i, 0]
-    dvy = vel[k, 1] - vel[i, 1]
-    dvz = vel[k, 2] - vel[i, 2]
+    dti = t - pos[i, 6]
+    dtk = t - pos[k, 6]
+    dx = (pos[k, 0] + pos[k, 3] * dtk) - (pos[i, 0] + pos[i, 3] * dti)
+    dy = (pos[k, 1] + pos[k, 4] * dtk) - (pos[i, 1] + pos[i, 4] * dti)
+    dz = (pos[k, 2] + pos[k, 5] * dtk) - (pos[i, 2] + pos[i, 5] * dti)
+    dvx = pos[k, 3] - pos[i, 3]
+    dvy = pos[k, 4] - pos[i, 4]
+    dvz = pos[k, 5] - pos[i, 5]
     half = 0.5 * L
     if dy > half:
         dy -= L
@@ -103,7 +111,7 @@ def pair_time(i, k, t, delta, pos, vel, tloc, L, gdL):
     return t + dt
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def le_image(i, k, delta, pos, vel, L, gdL, out):
     """r_i - r_k and v_i - v_k (k's nearest Lees–Edwards image) into out[0:3], out[3:6].
 
@@ -112,7 +120,7 @@ def le_image(i, k, delta, pos, vel, L, gdL, out):
     dx = pos[i, 0] - pos[k, 0]
     dy = pos[i, 1] - pos[k, 1]
     dz = pos[i, 2] - pos[k, 2]
-    dvx = vel[i, 0] - vel[k, 0]
+    dvx = pos[i, 3] - pos[k, 3]
     half = 0.5 * L
     if dy > half:       # k's image above: (x + delta, y + L), v_x + gdL
         dy -= L
@@ -128,75 +136,82 @@ def le_image(i, k, delta, pos, vel, L, gdL, out):
     out[1] = dy
     out[2] = dz
     out[3] = dvx
-    out[4] = vel[i, 1] - vel[k, 1]
-    out[5] = vel[i, 2] - vel[k, 2]
+    out[4] = pos[i, 4] - pos[k, 4]
+    out[5] = pos[i, 5] - pos[k, 5]
 
 
 # --------------------------------------------------------------------------- heap
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def heap_update(e, heap, hpos, key):
-    """Restore the heap after key[e] changed (either direction)."""
+    """Restore the heap after key[e] changed (either direction).
+
+    A 4-ary min-heap of the M = heap.shape[0] entries. key has 2M slots: key[e] is entry e's key,
+    key[M + p] a copy of the key in heap slot p, so a sift compares neighbouring memory (the four
+    children share a cache line) instead of chasing key[heap[c]].
+    """
+    M = heap.shape[0]
     p = hpos[e]
     ke = key[e]
-    # sift up
     moved = False
     while p > 0:
-        q = (p - 1) >> 1
-        f = heap[q]
-        if key[f] <= ke:
+        q = (p - 1) >> 2
+        if key[M + q] <= ke:
             break
+        f = heap[q]
         heap[p] = f
+        key[M + p] = key[M + q]
         hpos[f] = p
         p = q
         moved = True
     if not moved:
-        n = heap.shape[0]
         while True:
-            c = 2 * p + 1
-            if c >= n:
+            c = 4 * p + 1
+            if c >= M:
                 break
-            fc = heap[c]
-            kc = key[fc]
-            c2 = c + 1
-            if c2 < n:
-                f2 = heap[c2]
-                k2 = key[f2]
-                if k2 < kc:
-                    c = c2
-                    fc = f2
-                    kc = k2
-            if kc >= ke:
+            best = c
+            kb = key[M + c]
+            last = min(c + 4, M)
+            for c2 in range(c + 1, last):
+                k2 = key[M + c2]
+                if k2 < kb:
+                    kb = k2
+                    best = c2
+            if kb >= ke:
                 break
-            heap[p] = fc
-            hpos[fc] = p
-            p = c
+            f = heap[best]
+            heap[p] = f
+            key[M + p] = kb
+            hpos[f] = p
+            p = best
     heap[p] = e
+    key[M + p] = ke
     hpos[e] = p
 
 
 @njit(cache=True)
 def heap_build(heap, hpos, key):
-    n = key.shape[0]
-    order = np.argsort(key, kind="mergesort")  # a sorted array is a heap
-    for p in range(n):
+    M = heap.shape[0]
+    order = np.argsort(key[:M], kind="mergesort")  # a sorted array is a heap
+    for p in range(M):
         heap[p] = order[p]
         hpos[order[p]] = p
+        key[M + p] = key[order[p]]
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def heap_check(heap, hpos, key):
-    """True if heap/hpos are consistent and satisfy the heap property (for tests)."""
-    n = heap.shape[0]
-    for p in range(n):
-        if hpos[heap[p]] != p:
+    """True if heap/hpos/key copies are consistent and satisfy the heap property (for tests)."""
+    M = heap.shape[0]
+    for p in range(M):
+        if hpos[heap[p]] != p or key[M + p] != key[heap[p]]:
             return False
-        if p > 0 and key[heap[(p - 1) >> 1]] > key[heap[p]]:
+        if p > 0 and key[heap[(p - 1) >> 2]] > key[heap[p]]:
             return False
     return True
 
 
 # --------------------------------------------------------------------------- cells
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", _nrt=False)
 def cell_of(x, y, z, ell, nc):
     cx = int(x / ell)
     cy = int(y / ell)
@@ -207,7 +222,7 @@ def cell_of(x, y, z, ell, nc):
     return cx + nc * (cy + nc * cz)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", _nrt=False)
 def cell_insert(i, c, cell, head, nxt, prv):
     h = head[c]
     nxt[i] = h
@@ -218,7 +233,7 @@ def cell_insert(i, c, cell, head, nxt, prv):
     cell[i] = c
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", _nrt=False)
 def cell_remove(i, cell, head, nxt, prv):
     p = prv[i]
     n = nxt[i]
@@ -230,7 +245,7 @@ def cell_remove(i, cell, head, nxt, prv):
         prv[n] = p
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", _nrt=False)
 def row_cols(cx, cy, dy, nc, j):
     """Neighbour row dy of cell (cx, cy): (row index, first column, number of columns).
 
@@ -249,18 +264,15 @@ def row_cols(cx, cy, dy, nc, j):
     return r, cx - 1, 3
 
 
-@njit(cache=True, inline="always")
-def crossing_time(i, t, pos, vel, cell, ell, nc):
-    """(absolute time, direction) of particle i's next cell-boundary crossing; pos[i] is at t."""
-    c = cell[i]
-    cx = c % nc
-    cy = (c // nc) % nc
-    cz = c // (nc * nc)
+@njit(cache=True, inline="always", _nrt=False)
+def crossing_time(i, t, pos, vel, cx, cy, cz, ell):
+    """(absolute time, direction) of particle i's next cell-boundary crossing; pos[i] is at t,
+    in cell (cx, cy, cz)."""
     best = INF
     d = -1
     for a in range(3):
         ca = cx if a == 0 else (cy if a == 1 else cz)
-        v = vel[i, a]
+        v = pos[i, 3 + a]
         if v > 0.0:
             dt = ((ca + 1) * ell - pos[i, a]) / v
             if dt < best:
@@ -280,15 +292,21 @@ def crossing_time(i, t, pos, vel, cell, ell, nc):
 # The neighbour cells to visit are first gathered into a small buffer (cheap integer work), then one
 # loop predicts i against their particles. Few, fat calls: every call that passes arrays costs
 # reference counting, so the inner loop must not call array-taking functions per cell.
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", _nrt=False)
 def wrapc(x, nc):
-    x = x % nc
+    """x mod nc for x in [-2 nc, 3 nc) without an integer division."""
     if x < 0:
         x += nc
+        if x < 0:
+            x += nc
+    elif x >= nc:
+        x -= nc
+        if x >= nc:
+            x -= nc
     return x
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", _nrt=False)
 def gather_block(row, xlo, nx, zlo, nz, nc, buf, nb):
     for ix in range(nx):
         x = wrapc(xlo + ix, nc)
@@ -298,12 +316,9 @@ def gather_block(row, xlo, nx, zlo, nz, nc, buf, nb):
     return nb
 
 
-@njit(cache=True)
-def gather_all(c, nc, j, buf):
-    """All neighbour cells of cell c (27, or 30 in a row next to the sheared boundary)."""
-    cx = c % nc
-    cy = (c // nc) % nc
-    cz = c // (nc * nc)
+@njit(cache=True, _nrt=False)
+def gather_all(cx, cy, cz, nc, j, buf):
+    """All neighbour cells of cell (cx, cy, cz) (27, or 30 in a row next to the sheared boundary)."""
     nb = 0
     for dy in range(-1, 2):
         row, xlo, nx = row_cols(cx, cy, dy, nc, j)
@@ -311,12 +326,10 @@ def gather_all(c, nc, j, buf):
     return nb
 
 
-@njit(cache=True)
-def gather_new(c, d, nc, j, buf):
-    """Cells that became neighbours when a particle entered cell c moving in direction d (no y wrap)."""
-    cx = c % nc
-    cy = (c // nc) % nc
-    cz = c // (nc * nc)
+@njit(cache=True, _nrt=False)
+def gather_new(cx, cy, cz, d, nc, j, buf):
+    """Cells that became neighbours when a particle entered cell (cx, cy, cz) moving in direction d
+    (not across the y boundary)."""
     nb = 0
     if d < 2:      # x move: in each row the extreme column on the side of motion is new
         for dy in range(-1, 2):
@@ -334,7 +347,7 @@ def gather_new(c, d, nc, j, buf):
     return nb
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def scan_list(i, buf, nb, t, delta, pos, vel, tloc, head, nxt, tcol, pcol, ccol, count, heap,
               hpos, key, L, gdL):
     """Predict i against every particle of cells buf[:nb]; update both candidates.
@@ -361,25 +374,26 @@ def scan_list(i, buf, nb, t, delta, pos, vel, tloc, head, nxt, tcol, pcol, ccol,
             k = nxt[k]
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def scan_all(i, t, delta, pos, vel, tloc, cell, head, nxt, tcol, pcol, ccol, count, heap, hpos,
-             key, L, gdL, nc, j, buf):
+             key, L, gdL, nc, j, buf, cdec):
     """Predict i against all particles of its (sheared) neighbourhood."""
-    nb = gather_all(cell[i], nc, j, buf)
+    c = cell[i]
+    nb = gather_all(cdec[c, 0], cdec[c, 1], cdec[c, 2], nc, j, buf)
     scan_list(i, buf, nb, t, delta, pos, vel, tloc, head, nxt, tcol, pcol, ccol, count, heap,
               hpos, key, L, gdL)
 
 
 # --------------------------------------------------------------------------- streaming
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", _nrt=False)
 def stream(i, t, pos, vel, tloc, gd, acc):
     """Move particle i to time t; add its exact kinetic-stress integrals m int V_a V_b dt to acc."""
-    dt = t - tloc[i]
+    dt = t - pos[i, 6]
     if dt == 0.0:
         return
-    vx = vel[i, 0]
-    vy = vel[i, 1]
-    vz = vel[i, 2]
+    vx = pos[i, 3]
+    vy = pos[i, 4]
+    vz = pos[i, 5]
     Vx0 = vx - gd * pos[i, 1]        # peculiar V_x at the start; V_x(s) = Vx0 - gd vy s
     dt2 = dt * dt
     acc[A_KXX] += Vx0 * Vx0 * dt - gd * Vx0 * vy * dt2 + gd * gd * vy * vy * dt2 * dt / 3.0
@@ -391,10 +405,10 @@ def stream(i, t, pos, vel, tloc, gd, acc):
     pos[i, 0] += vx * dt
     pos[i, 1] += vy * dt
     pos[i, 2] += vz * dt
-    tloc[i] = t
+    pos[i, 6] = t
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", _nrt=False)
 def le_delta(t, fp):
     f = fp[F_F0] + fp[F_GD] * t
     return fp[F_L] * (f - math.floor(f))
@@ -403,7 +417,8 @@ def le_delta(t, fp):
 # --------------------------------------------------------------------------- event loop
 @njit(cache=True)
 def run_events(pos, vel, tloc, cell, head, nxt, prv, tcol, pcol, ccol, tcell, dcell, count,
-               heap, hpos, key, lastt, rapid, fp, ip, acc, logbuf, t_stop, max_coll, max_events):
+               heap, hpos, key, lastt, rapid, fp, ip, acc, logbuf, cdec, t_stop, max_coll,
+               max_events):
     """Process events in time order until t_stop, max_coll collisions or max_events events.
 
     Returns a status code ST_*; fp[F_TNOW] holds the time of the last event processed.
@@ -466,9 +481,9 @@ def run_events(pos, vel, tloc, cell, head, nxt, prv, tcol, pcol, ccol, tcell, dc
             stream(i, t, pos, vel, tloc, gd, acc)
             d = dcell[i]
             c = cell[i]
-            cx = c % nc
-            cy = (c // nc) % nc
-            cz = c // (nc * nc)
+            cx = cdec[c, 0]
+            cy = cdec[c, 1]
+            cz = cdec[c, 2]
             full = False
             if d == 0:
                 cx += 1
@@ -507,7 +522,7 @@ def run_events(pos, vel, tloc, cell, head, nxt, prv, tcol, pcol, ccol, tcell, dc
                     if x >= L:
                         x -= L
                     pos[i, 0] = x
-                    vel[i, 0] -= gdL
+                    pos[i, 3] -= gdL
                     cx = min(max(int(x / ell), 0), nc - 1)
                     full = True
                 else:
@@ -524,19 +539,19 @@ def run_events(pos, vel, tloc, cell, head, nxt, prv, tcol, pcol, ccol, tcell, dc
                     if x < 0.0:
                         x += L
                     pos[i, 0] = x
-                    vel[i, 0] += gdL
+                    pos[i, 3] += gdL
                     cx = min(max(int(x / ell), 0), nc - 1)
                     full = True
             cell_remove(i, cell, head, nxt, prv)
             cell_insert(i, cx + nc * (cy + nc * cz), cell, head, nxt, prv)
-            tc, dc = crossing_time(i, t, pos, vel, cell, ell, nc)
+            tc, dc = crossing_time(i, t, pos, vel, cx, cy, cz, ell)
             tcell[i] = tc
             dcell[i] = dc
             delta = le_delta(t, fp) if sheared else 0.0
             if full:
-                nb = gather_all(cell[i], nc, j, buf)
+                nb = gather_all(cx, cy, cz, nc, j, buf)
             else:
-                nb = gather_new(cell[i], d, nc, j, buf)
+                nb = gather_new(cx, cy, cz, d, nc, j, buf)
             scan_list(i, buf, nb, t, delta, pos, vel, tloc, head, nxt, tcol, pcol, ccol, count,
                       heap, hpos, key, L, gdL)
             key[i] = min(tcol[i], tcell[i])
@@ -551,7 +566,7 @@ def run_events(pos, vel, tloc, cell, head, nxt, prv, tcol, pcol, ccol, tcell, dc
             acc[A_NINVALID] += 1.0
             tcol[i] = INF
             scan_all(i, t, delta, pos, vel, tloc, cell, head, nxt, tcol, pcol, ccol, count, heap,
-                     hpos, key, L, gdL, nc, j, buf)
+                     hpos, key, L, gdL, nc, j, buf, cdec)
             key[i] = min(tcol[i], tcell[i])
             heap_update(i, heap, hpos, key)
             continue
@@ -570,12 +585,12 @@ def run_events(pos, vel, tloc, cell, head, nxt, prv, tcol, pcol, ccol, tcell, dc
             imp = -vn
             ee = e_step(imp, e1, e2, vc)
             J = -0.5 * (1.0 + ee) * vn
-            vel[i, 0] += J * nx_
-            vel[i, 1] += J * ny_
-            vel[i, 2] += J * nz_
-            vel[k, 0] -= J * nx_
-            vel[k, 1] -= J * ny_
-            vel[k, 2] -= J * nz_
+            pos[i, 3] += J * nx_
+            pos[i, 4] += J * ny_
+            pos[i, 5] += J * nz_
+            pos[k, 3] -= J * nx_
+            pos[k, 4] -= J * ny_
+            pos[k, 5] -= J * nz_
             # virial: m dv_i (x) r_ik, dv_i = J k_hat
             acc[A_CXX] += J * nx_ * rx
             acc[A_CYY] += J * ny_ * ry
@@ -614,16 +629,18 @@ def run_events(pos, vel, tloc, cell, head, nxt, prv, tcol, pcol, ccol, tcell, dc
             ip[I_BAD] += 0   # grazing/round-off: nothing to do, just re-predict both
         tcol[i] = INF
         tcol[k] = INF
-        tc, dc = crossing_time(i, t, pos, vel, cell, ell, nc)
+        c = cell[i]
+        tc, dc = crossing_time(i, t, pos, vel, cdec[c, 0], cdec[c, 1], cdec[c, 2], ell)
         tcell[i] = tc
         dcell[i] = dc
-        tc, dc = crossing_time(k, t, pos, vel, cell, ell, nc)
+        c = cell[k]
+        tc, dc = crossing_time(k, t, pos, vel, cdec[c, 0], cdec[c, 1], cdec[c, 2], ell)
         tcell[k] = tc
         dcell[k] = dc
         scan_all(i, t, delta, pos, vel, tloc, cell, head, nxt, tcol, pcol, ccol, count, heap,
-                 hpos, key, L, gdL, nc, j, buf)
+                 hpos, key, L, gdL, nc, j, buf, cdec)
         scan_all(k, t, delta, pos, vel, tloc, cell, head, nxt, tcol, pcol, ccol, count, heap,
-                 hpos, key, L, gdL, nc, j, buf)
+                 hpos, key, L, gdL, nc, j, buf, cdec)
         key[i] = min(tcol[i], tcell[i])
         heap_update(i, heap, hpos, key)
         key[k] = min(tcol[k], tcell[k])
@@ -631,6 +648,12 @@ def run_events(pos, vel, tloc, cell, head, nxt, prv, tcol, pcol, ccol, tcell, dc
 
 
 # --------------------------------------------------------------------------- setup / sync
+def decode_table(nc):
+    """cdec[c] = (cx, cy, cz) for the flat cell index c = cx + nc (cy + nc cz)."""
+    c = np.arange(nc ** 3, dtype=np.int64)
+    return np.ascontiguousarray(np.stack([c % nc, (c // nc) % nc, c // (nc * nc)], axis=1))
+
+
 @njit(cache=True)
 def build_cells(pos, cell, head, nxt, prv, ell, nc):
     head[:] = -1
@@ -640,7 +663,7 @@ def build_cells(pos, cell, head, nxt, prv, ell, nc):
 
 @njit(cache=True)
 def predict_all(pos, vel, tloc, cell, head, nxt, tcol, pcol, ccol, tcell, dcell, count, heap,
-                hpos, key, fp, ip, t):
+                hpos, key, fp, ip, cdec, t):
     """Fresh calendar at time t (all particles at t): crossings, all pair candidates, heap."""
     N = ip[I_N]
     nc = ip[I_NC]
@@ -652,7 +675,8 @@ def predict_all(pos, vel, tloc, cell, head, nxt, tcol, pcol, ccol, tcell, dcell,
     buf = np.empty(64, np.int64)
     for i in range(N):
         tcol[i] = INF
-        tc, dc = crossing_time(i, t, pos, vel, cell, fp[F_ELL], nc)
+        c = cell[i]
+        tc, dc = crossing_time(i, t, pos, vel, cdec[c, 0], cdec[c, 1], cdec[c, 2], fp[F_ELL])
         tcell[i] = tc
         dcell[i] = dc
         key[i] = INF
@@ -664,24 +688,24 @@ def predict_all(pos, vel, tloc, cell, head, nxt, tcol, pcol, ccol, tcell, dcell,
     heap_build(heap, hpos, key)
     for i in range(N):
         scan_all(i, t, delta, pos, vel, tloc, cell, head, nxt, tcol, pcol, ccol, count, heap,
-                 hpos, key, L, fp[F_GDL], nc, j, buf)
+                 hpos, key, L, fp[F_GDL], nc, j, buf, cdec)
     for i in range(N):
         key[i] = min(tcol[i], tcell[i])
     heap_build(heap, hpos, key)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def sync_all(pos, vel, tloc, gd, acc, t):
     """Stream every particle to time t."""
     for i in range(pos.shape[0]):
         stream(i, t, pos, vel, tloc, gd, acc)
 
 
-@njit(cache=True)
-def rebase(tloc, tcol, tcell, key, lastt, t):
+@njit(cache=True, _nrt=False)
+def rebase(pos, tcol, tcell, key, lastt, t):
     """Shift the epoch: every stored time -= t (order-preserving: rounding is monotone)."""
-    for i in range(tloc.shape[0]):
-        tloc[i] -= t
+    for i in range(pos.shape[0]):
+        pos[i, 6] -= t
         tcol[i] -= t
         tcell[i] -= t
         lastt[i] -= t
@@ -689,7 +713,7 @@ def rebase(tloc, tcol, tcell, key, lastt, t):
         key[i] -= t
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def min_pair_distance(pos, L, delta):
     """Smallest centre distance over all pairs, Lees–Edwards minimum image, O(N^2) (for tests)."""
     N = pos.shape[0]
@@ -775,7 +799,7 @@ def insert_random(cand, L, pos, n_have, min_dist):
     return n
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def y_profile(pos, vel, gd, L, nbins, counts, vxsum):
     """Histogram of particles and of the peculiar V_x along y (all particles at the same time)."""
     for i in range(pos.shape[0]):

@@ -19,8 +19,9 @@ from granshear.restitution import StepRestitution
 
 from . import kernels as K
 
-#: default target cell side in diameters (measured optimum at phi = 0.01, see benchmarks/bench_edmd.py)
-DEFAULT_CELL_SIZE = 4.0
+#: default target cell side in diameters (measured optimum at phi = 0.01, see benchmarks/bench_edmd.py:
+#: 3 d beats 2, 2.5, 3.5, 4, 5, 6 d by 5-40% at N = 10^4)
+DEFAULT_CELL_SIZE = 3.0
 
 
 class InelasticCollapseError(RuntimeError):
@@ -112,9 +113,13 @@ class System:
             vel[:, 0] += self.gamma_dot * pos[:, 1]
         else:
             vel = np.array(velocities, dtype=np.float64).reshape(N, 3)
-        self.pos = np.ascontiguousarray(pos)
-        self.vel = np.ascontiguousarray(vel)
-        self.tloc = np.zeros(N)
+        # one row of 8 doubles per particle (x y z vx vy vz t pad): one cache line per particle
+        self.R = np.zeros((N, 8))
+        self.R[:, 0:3] = pos
+        self.R[:, 3:6] = vel
+        self.pos = self.R[:, 0:3]       # views
+        self.vel = self.R[:, 3:6]
+        self.tloc = self.R[:, 6]
         self.cell = np.zeros(N, np.int64)
         self.head = -np.ones(nc ** 3, np.int64)
         self.nxt = -np.ones(N, np.int64)
@@ -127,7 +132,7 @@ class System:
         self.count = np.zeros(N, np.int64)
         self.heap = np.arange(N + 1, dtype=np.int64)
         self.hpos = np.arange(N + 1, dtype=np.int64)
-        self.key = np.full(N + 1, np.inf)
+        self.key = np.full(2 * (N + 1), np.inf)   # entry keys, then heap-ordered copies
         self.lastt = np.full(N, -np.inf)
         self.rapid = np.zeros(N, np.int64)
         self.fp = np.zeros(K.N_FP)
@@ -147,8 +152,9 @@ class System:
         ip[K.I_J] = jc
         ip[K.I_SNEXT] = jc + 1
         ip[K.I_LOGCAP] = int(log_collisions)
+        self.cdec = K.decode_table(nc)
         self.t_epoch = 0.0          # absolute time at the current epoch start
-        K.build_cells(self.pos, self.cell, self.head, self.nxt, self.prv, self.ell, nc)
+        K.build_cells(self.R, self.cell, self.head, self.nxt, self.prv, self.ell, nc)
         self._predict_all()
 
     # ------------------------------------------------------------------ set-up helpers
@@ -164,17 +170,17 @@ class System:
         raise RuntimeError(f"could not place {N} non-overlapping spheres at phi={self.phi}")
 
     def _predict_all(self):
-        K.predict_all(self.pos, self.vel, self.tloc, self.cell, self.head, self.nxt, self.tcol,
+        K.predict_all(self.R, self.R, self.R, self.cell, self.head, self.nxt, self.tcol,
                       self.pcol, self.ccol, self.tcell, self.dcell, self.count, self.heap,
-                      self.hpos, self.key, self.fp, self.ip, 0.0)
+                      self.hpos, self.key, self.fp, self.ip, self.cdec, 0.0)
 
     # ------------------------------------------------------------------ driving
     def advance(self, t_stop: float, max_coll: int, max_events: int = 2 ** 62) -> int:
         """Run events until epoch time t_stop or max_coll collisions; no sync. Returns status."""
-        st = K.run_events(self.pos, self.vel, self.tloc, self.cell, self.head, self.nxt, self.prv,
+        st = K.run_events(self.R, self.R, self.R, self.cell, self.head, self.nxt, self.prv,
                           self.tcol, self.pcol, self.ccol, self.tcell, self.dcell, self.count,
                           self.heap, self.hpos, self.key, self.lastt, self.rapid, self.fp,
-                          self.ip, self.acc, self.logbuf, float(t_stop), int(max_coll),
+                          self.ip, self.acc, self.logbuf, self.cdec, float(t_stop), int(max_coll),
                           int(max_events))
         if st == K.ST_COLLAPSE:
             i = int(self.ip[K.I_BAD])
@@ -194,8 +200,8 @@ class System:
         if t is None:
             t = float(self.fp[K.F_TNOW])
             t = max(t, float(self.tloc.max()))
-        K.sync_all(self.pos, self.vel, self.tloc, self.gamma_dot, self.acc, t)
-        K.rebase(self.tloc, self.tcol, self.tcell, self.key, self.lastt, t)
+        K.sync_all(self.R, self.R, self.R, self.gamma_dot, self.acc, t)
+        K.rebase(self.R, self.tcol, self.tcell, self.key, self.lastt, t)
         f = self.fp[K.F_F0] + self.gamma_dot * t
         fl = math.floor(f)
         self.fp[K.F_F0] = f - fl

@@ -1,0 +1,142 @@
+"""EDMD speed: collisions per second on one core, scaling in N, cell-size scan, compile/cache time.
+
+    .venv/bin/python benchmarks/bench_edmd.py            # full (a few minutes)
+    .venv/bin/python benchmarks/bench_edmd.py --quick    # smaller counts
+
+Prints a table and writes benchmarks/out/edmd_speed.json (machine info, load, command).
+The process is pinned to one CPU and BLAS threads are off, so the number is one core's.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
+
+OUT = Path(__file__).resolve().parent / "out" / "edmd_speed.json"
+
+COMPILE_SNIPPET = """
+import time; t0 = time.perf_counter()
+from granshear.edmd import System
+s = System(200, gamma_dot=0.1, e1=0.8, e2=0.99, T_init=1.0, seed=0)
+s.run(n_collisions=2000)
+print(time.perf_counter() - t0)
+"""
+
+
+def cpu_model() -> str:
+    try:
+        for line in open("/proc/cpuinfo"):
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def compile_times() -> dict:
+    """Wall time of import + first small run in fresh processes: empty numba cache, then warm."""
+    with tempfile.TemporaryDirectory() as d:
+        env = dict(os.environ, NUMBA_CACHE_DIR=d)
+        out = []
+        for _ in range(2):
+            r = subprocess.run([sys.executable, "-c", COMPILE_SNIPPET], env=env,
+                               capture_output=True, text=True, check=True)
+            out.append(float(r.stdout.strip().splitlines()[-1]))
+    return {"cold_cache_s": out[0], "warm_cache_s": out[1]}
+
+
+def measure(N, gamma_dot, e1, e2, T, cell_size=None, n_coll=None, seed=1):
+    from granshear.edmd import System
+    from granshear.edmd import kernels as K
+    s = System(N, gamma_dot=gamma_dot, e1=e1, e2=e2, T_init=T, seed=seed, cell_size=cell_size)
+    s.run(n_collisions=2 * N)                       # warm-up (and compile, first time)
+    s.read_acc()
+    M = n_coll or max(200_000, 10 * N)
+    t0 = time.perf_counter()
+    s.run(n_collisions=M)
+    dt = time.perf_counter() - t0
+    a = s.acc
+    nev = a[K.A_NCOLL] + a[K.A_NCROSS] + a[K.A_NINVALID] + a[K.A_NSHIFT]
+    return dict(N=N, gamma_dot=gamma_dot, e1=e1, e2=e2, T_init=T, cell_size_target=cell_size,
+                cell_side=s.ell, n_cells_per_side=s.nc, collisions=M, seconds=dt,
+                collisions_per_s=M / dt, events_per_collision=nev / a[K.A_NCOLL],
+                crossings_per_collision=a[K.A_NCROSS] / a[K.A_NCOLL],
+                ns_per_event=dt / nev * 1e9, T_end=s.temperature())
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--quick", action="store_true")
+    args = ap.parse_args()
+    try:
+        os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[-1]})
+        pinned = sorted(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        pinned = None
+    from granshear import theory
+    import numba
+
+    load0 = os.getloadavg()
+    e1, e2, T = 0.8, 0.99, 1.0
+    gd = float(theory.steady_state(e1, e2, T).gamma_dot)    # a Grad state point (upper branch)
+    scale = 0.3 if args.quick else 1.0
+    rows = {"compile": compile_times()}
+    print(f"numba compile: cold cache {rows['compile']['cold_cache_s']:.1f} s, warm cache "
+          f"{rows['compile']['warm_cache_s']:.1f} s (import + N=200 run, fresh processes)")
+    print(f"{'case':<34}{'N':>8}{'cell':>7}{'coll/s':>11}{'ev/coll':>9}{'ns/ev':>8}")
+
+    def show(tag, r):
+        print(f"{tag:<34}{r['N']:>8}{r['cell_side']:>7.2f}{r['collisions_per_s']:>11.3e}"
+              f"{r['events_per_collision']:>9.2f}{r['ns_per_event']:>8.0f}", flush=True)
+
+    main_runs = []
+    r = measure(10_000, gd, e1, e2, T, n_coll=int(1_000_000 * scale))
+    show(f"sheared ({e1},{e2}) T={T} gd={gd:.4f}", r)
+    main_runs.append(r)
+    r = measure(10_000, 0.0, 1.0, 1.0, 1.0, n_coll=int(1_000_000 * scale))
+    show("elastic, unsheared (ANCHORS case)", r)
+    main_runs.append(r)
+    rows["main"] = main_runs
+    scaling = []
+    for N in (1_000, 10_000, 100_000):
+        r = measure(N, gd, e1, e2, T, n_coll=int(max(300_000, 5 * N) * scale))
+        show("scaling, sheared", r)
+        scaling.append(r)
+    rows["scaling"] = scaling
+    scan = []
+    for cs in (1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 5.0, 6.0):
+        r = measure(10_000, gd, e1, e2, T, cell_size=cs, n_coll=int(400_000 * scale))
+        show(f"cell scan, target {cs} d", r)
+        scan.append(r)
+    rows["cell_scan"] = scan
+    best = max(scan, key=lambda q: q["collisions_per_s"])
+    print(f"best cell side: {best['cell_side']:.2f} d ({best['collisions_per_s']:.3e} coll/s)")
+    load1 = os.getloadavg()
+    info = dict(
+        command=" ".join([Path(sys.executable).name] + sys.argv),
+        machine=dict(cpu=cpu_model(), cpus=os.cpu_count(), pinned_to=pinned,
+                     platform=platform.platform(), python=platform.python_version(),
+                     numba=numba.__version__, numpy=np.__version__,
+                     loadavg_start=load0, loadavg_end=load1),
+        created_utc=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        best_cell_side=best["cell_side"], **rows)
+    OUT.parent.mkdir(parents=True, exist_ok=True)
+    tmp = OUT.with_suffix(".json.part")
+    tmp.write_text(json.dumps(info, indent=2) + "\n")
+    tmp.replace(OUT)
+    print(f"load average start {load0[0]:.2f}, end {load1[0]:.2f}; wrote {OUT}")
+
+
+if __name__ == "__main__":
+    main()

@@ -111,6 +111,51 @@ def pair_time(i, k, t, delta, pos, vel, tloc, L, gdL):
     return t + dt
 
 
+@njit(cache=True, inline="always", _nrt=False)
+def pair_time_from(xi, yi, zi, vxi, vyi, vzi, k, t, delta, pos, L, gdL):
+    """pair_time with particle i's position at t and velocity given as scalars (hoisted)."""
+    dtk = t - pos[k, 6]
+    dx = (pos[k, 0] + pos[k, 3] * dtk) - xi
+    dy = (pos[k, 1] + pos[k, 4] * dtk) - yi
+    dz = (pos[k, 2] + pos[k, 5] * dtk) - zi
+    dvx = pos[k, 3] - vxi
+    dvy = pos[k, 4] - vyi
+    dvz = pos[k, 5] - vzi
+    half = 0.5 * L
+    if dy > half:
+        dy -= L
+        dx -= delta
+        dvx -= gdL
+    elif dy < -half:
+        dy += L
+        dx += delta
+        dvx += gdL
+    if dx > half:
+        dx -= L
+        if dx > half:
+            dx -= L
+    elif dx < -half:
+        dx += L
+        if dx < -half:
+            dx += L
+    if dz > half:
+        dz -= L
+    elif dz < -half:
+        dz += L
+    b = dx * dvx + dy * dvy + dz * dvz
+    if b >= 0.0:
+        return INF
+    c = dx * dx + dy * dy + dz * dz - 1.0
+    a = dvx * dvx + dvy * dvy + dvz * dvz
+    disc = b * b - a * c
+    if disc < 0.0:
+        return INF
+    dt = c / (-b + math.sqrt(disc))
+    if dt < 0.0:
+        dt = 0.0
+    return t + dt
+
+
 @njit(cache=True, _nrt=False)
 def le_image(i, k, delta, pos, vel, L, gdL, out):
     """r_i - r_k and v_i - v_k (k's nearest Lees–Edwards image) into out[0:3], out[3:6].
@@ -354,24 +399,37 @@ def scan_list(i, buf, nb, t, delta, pos, vel, tloc, head, nxt, tcol, pcol, ccol,
 
     The partner's heap entry is updated at once; i's own key is left to the caller.
     """
+    dti = t - pos[i, 6]
+    vxi = pos[i, 3]
+    vyi = pos[i, 4]
+    vzi = pos[i, 5]
+    xi = pos[i, 0] + vxi * dti
+    yi = pos[i, 1] + vyi * dti
+    zi = pos[i, 2] + vzi * dti
+    ci = count[i]
+    best = tcol[i]
+    bk = -1
     for q in range(nb):
         k = head[buf[q]]
         while k >= 0:
             if k != i:
-                tk = pair_time(i, k, t, delta, pos, vel, tloc, L, gdL)
+                tk = pair_time_from(xi, yi, zi, vxi, vyi, vzi, k, t, delta, pos, L, gdL)
                 if tk < INF:
-                    if tk < tcol[i]:
-                        tcol[i] = tk
-                        pcol[i] = k
-                        ccol[i] = count[k]
+                    if tk < best:
+                        best = tk
+                        bk = k
                     if tk < tcol[k]:
                         tcol[k] = tk
                         pcol[k] = i
-                        ccol[k] = count[i]
+                        ccol[k] = ci
                         if tk < key[k]:
                             key[k] = tk
                             heap_update(k, heap, hpos, key)
             k = nxt[k]
+    if bk >= 0:
+        tcol[i] = best
+        pcol[i] = bk
+        ccol[i] = count[bk]
 
 
 @njit(cache=True, _nrt=False)

@@ -143,12 +143,11 @@ def pair_time_from(xi, yi, zi, vxi, vyi, vzi, k, t, delta, pos, L, gdL):
     elif dz < -half:
         dz += L
     b = dx * dvx + dy * dvy + dz * dvz
-    if b >= 0.0:
-        return INF
     c = dx * dx + dy * dy + dz * dz - 1.0
     a = dvx * dvx + dvy * dvy + dvz * dvz
     disc = b * b - a * c
-    if disc < 0.0:
+    # one well-predicted branch (most tested pairs miss) instead of a 50/50 one on the sign of b
+    if not ((b < 0.0) & (disc >= 0.0)):
         return INF
     dt = c / (-b + math.sqrt(disc))
     if dt < 0.0:

@@ -74,9 +74,18 @@ def _check_step(r):
           f"{ex['zeta_theory_at_T_chi']:.5g} ratio {ratio_z:.4f}±{r.zeta_err / ex['zeta_theory_at_T_chi']:.4f}"
           f" (chi=1: {ratio_z1:.4f}) | MD/Grad T {ex['ratio_T']:.4f} eta {ex['ratio_eta']:.4f} "
           f"(chi: T {ex['ratio_T_chi']:.4f} eta {ex['ratio_eta_chi']:.4f}) flags={r.flags}")
-    # the velocity distribution of a sheared inelastic gas is not Maxwellian (a2, anisotropy):
-    # a few % is physics; 10% would be a bug
-    assert abs(ratio_f - 1.0) < 0.10
+    # Grad's linear theory drops second-order anisotropy; a Gaussian with the *measured* kinetic
+    # temperature tensor keeps it. It matters in the tail (x = 1/4T large): it must explain most
+    # of the deviation from the isotropic Maxwellian.
+    ratio_fa = r.fraction_above / ex["fraction_above_anisotropic_gaussian"]
+    ratio_za = r.zeta / ex["zeta_anisotropic_gaussian_chi"]
+    print(f"        anisotropic Gaussian (measured P^k/n): fraction ratio {ratio_fa:.4f}, "
+          f"zeta ratio {ratio_za:.4f} (factor {ex['zeta_anisotropy_factor']:.4f})")
+    assert abs(ratio_fa - 1.0) < 0.05
+    assert abs(ratio_za - 1.0) < 0.05
+    assert abs(ratio_fa - 1.0) <= abs(ratio_f - 1.0) + 0.01
+    if 1.0 / (4.0 * r.T) < 1.0:       # not in the far tail: the isotropic Maxwellian is close too
+        assert abs(ratio_f - 1.0) < 0.03
     assert abs(ratio_z - 1.0) < 0.10
 
 

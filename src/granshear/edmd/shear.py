@@ -151,11 +151,43 @@ def analyse(series: dict, N: int, V: float, gamma_dot: float, flags: list) -> di
         series["n_above"][sl], series["n_coll"][sl], flags, "fraction_above")
     res["zeta"], res["zeta_err"] = _ratio_err(
         series["e_lost"][sl], 1.5 * N * T[sl] * dt[sl], flags, "zeta")
+    res["Pk_mean"] = Pk[sl].mean(axis=0)
     res["i0"] = i0
     res["steady"] = steady and T[sl].size >= 32
     res["t_transient"] = float(np.sum(dt[:i0]))
     res["n_collisions_steady"] = int(series["n_coll"][sl].sum())
     return res
+
+
+def _sphere(m=4000):
+    """Fibonacci points on the unit sphere (deterministic quadrature of direction averages)."""
+    i = np.arange(m) + 0.5
+    z = 1.0 - 2.0 * i / m
+    r = np.sqrt(1.0 - z * z)
+    ph = np.pi * (1.0 + 5.0 ** 0.5) * i
+    return np.stack([r * np.cos(ph), r * np.sin(ph), z], axis=1)
+
+
+def anisotropic_gaussian(theta, e1, e2, v_c=1.0):
+    """Collision statistics of a Gaussian gas with temperature tensor theta (= P^k / n).
+
+    For normal k the impact speed u = -g.k of a colliding pair has the rate density
+    u exp(-u^2 / 4 theta_k), theta_k = k.theta.k. Returns (fraction of collisions above v_c,
+    zeta / zeta_isotropic at the same T = tr(theta)/3): the second-order-in-anisotropy effects
+    that Grad's linear theory drops (they vanish to first order).
+    """
+    k = _sphere()
+    th = np.einsum("ia,ab,ib->i", k, theta, k)
+    x = v_c * v_c / (4.0 * th)
+    q = (1.0 + x) * np.exp(-x)
+    frac = float(np.sum(np.sqrt(th) * np.exp(-x)) / np.sum(np.sqrt(th)))
+    om = (1.0 - e1 * e1) * (1.0 - q) + (1.0 - e2 * e2) * q
+    T = float(np.trace(theta)) / 3.0
+    xT = v_c * v_c / (4.0 * T)
+    qT = (1.0 + xT) * np.exp(-xT)
+    omT = (1.0 - e1 * e1) * (1.0 - qT) + (1.0 - e2 * e2) * qT
+    zr = float(np.mean(th ** 1.5 * om) / (T ** 1.5 * omT)) if omT > 0 else math.nan
+    return frac, zr
 
 
 def homogeneity(counts, vxsum, N, T, flags, zmax=5.0):
@@ -369,11 +401,17 @@ def run_shear(e1, e2, gamma_dot, *, n_particles, collisions_per_particle, phi=0.
         series_summary=dict(T_first=float(series["T"][0]), T_last=float(series["T"][-1]),
                             T_min=float(series["T"].min()), T_max=float(series["T"].max())),
     )
+    pk = an["Pk_mean"] / nd
+    theta = np.array([[pk[0], pk[3], 0.0], [pk[3], pk[1], 0.0], [0.0, 0.0, pk[2]]])
+    fr_an, zr_an = anisotropic_gaussian(theta, law.e1, law.e2, law.v_c)
+    ex["fraction_above_anisotropic_gaussian"] = fr_an
+    ex["zeta_anisotropy_factor"] = zr_an
     if not law.is_elastic and res.T > 0:
         try:
             from granshear import theory
             ex["zeta_theory_at_T"] = float(theory.zeta(law.e1, law.e2, res.T, phi))
             ex["zeta_theory_at_T_chi"] = float(theory.zeta(law.e1, law.e2, res.T, phi, chi=chi))
+            ex["zeta_anisotropic_gaussian_chi"] = ex["zeta_theory_at_T_chi"] * zr_an
             if gamma_dot > 0:
                 for tag, c in (("grad", 1.0), ("grad_chi", chi)):
                     roots = grad_temperatures(law.e1, law.e2, gamma_dot / c, phi)

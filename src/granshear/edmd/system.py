@@ -99,6 +99,10 @@ class System:
         # ---- state
         if positions is None:
             pos = self._random_positions(rng)
+            # label particles in cell order (z, then y, then x): neighbours in space are
+            # neighbours in memory, which keeps the cell scans in cache for large N
+            c = np.minimum((pos / self.ell).astype(np.int64), nc - 1)
+            pos = pos[np.argsort(c[:, 0] + nc * (c[:, 1] + nc * c[:, 2]), kind="stable")]
         else:
             pos = np.array(positions, dtype=np.float64).reshape(N, 3)
             pos[:, 1] -= L * np.floor(pos[:, 1] / L)

@@ -101,8 +101,10 @@ class System:
             pos = self._random_positions(rng)
             # label particles in cell order (z, then y, then x): neighbours in space are
             # neighbours in memory, which keeps the cell scans in cache for large N
-            c = np.minimum((pos / self.ell).astype(np.int64), nc - 1)
-            pos = pos[np.argsort(c[:, 0] + nc * (c[:, 1] + nc * c[:, 2]), kind="stable")]
+            # (a fixed 3 d grid, so the initial state does not depend on the cell size chosen)
+            ng = max(1, int(L / 3.0))
+            c = np.minimum((pos * (ng / L)).astype(np.int64), ng - 1)
+            pos = pos[np.argsort(c[:, 0] + ng * (c[:, 1] + ng * c[:, 2]), kind="stable")]
         else:
             pos = np.array(positions, dtype=np.float64).reshape(N, 3)
             pos[:, 1] -= L * np.floor(pos[:, 1] / L)

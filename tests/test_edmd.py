@@ -372,3 +372,24 @@ def test_run_shear_needs_T_init_when_ambiguous_or_elastic():
         assert theory.temperatures_at(0.8, 0.99, gd).size == 3
         with pytest.raises(ValueError, match="bistable"):
             edmd.run_shear(0.8, 0.99, gd, n_particles=100, collisions_per_particle=1)
+
+
+def test_homogeneity_flag_on_synthetic_profiles():
+    """Uniform profiles pass; a density step or a velocity shear band is flagged."""
+    from granshear.edmd.shear import homogeneity
+    rng = np.random.default_rng(1)
+    ns, nb, N = 400, 8, 4000
+    counts = rng.multinomial(N, np.full(nb, 1.0 / nb), size=ns).astype(float)
+    vx = rng.standard_normal((ns, nb)) * np.sqrt(counts)          # sum of N(0,1) peculiar V_x
+    flags = []
+    ok, prof = homogeneity(counts, vx, N, 1.0, flags)
+    assert ok and not flags
+    w = np.linspace(0.8, 1.2, nb)
+    dense = rng.multinomial(N, w / w.sum(), size=ns).astype(float)
+    flags = []
+    ok, _ = homogeneity(dense, vx, N, 1.0, flags)
+    assert ok is False and any(f.startswith("inhomogeneous") for f in flags)
+    band = vx + counts * np.where(np.arange(nb) < nb // 2, 0.1, -0.1)   # mean V_x != 0 in bins
+    flags = []
+    ok, _ = homogeneity(counts, band, N, 1.0, flags)
+    assert ok is False

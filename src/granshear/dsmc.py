@@ -795,14 +795,7 @@ def run_shear(e1, e2, gamma_dot, *, n_particles, collisions_per_particle, phi=0.
     flags: list[str] = []
     T_grad = None
     if T_init is None:
-        roots = grad_temperatures(law.e1, law.e2, gamma_dot, phi)
-        if roots.size != 1:
-            raise ValueError(f"T_init=None is ambiguous: gamma_dot={gamma_dot} lies in the "
-                             f"bistable window of (e1, e2)=({law.e1}, {law.e2}), Grad's T = "
-                             f"{', '.join(f'{r:.6g}' for r in roots)}; pass T_init (e.g. one of "
-                             f"these) to choose a branch")
-        T_init = float(roots[0])
-        T_grad = T_init
+        T_init = T_grad = _th.unique_temperature(law.e1, law.e2, gamma_dot, phi)
     T_init = check_positive("T_init", T_init)
     init_P = None
     if init == "grad" and not law.is_elastic:

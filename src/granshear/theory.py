@@ -309,6 +309,18 @@ def temperatures_at(e1, e2, gamma_dot, phi=0.01, v_c=1.0, rtol=1e-13, chi=1.0) -
     return np.exp(np.array(sorted(set(roots))))
 
 
+def unique_temperature(e1, e2, gamma_dot, phi=0.01, v_c=1.0) -> float:
+    """Grad's steady T at ``gamma_dot`` when it is unique; a ValueError listing the three roots
+    inside the bistable window (a simulation must then be told which branch to start on)."""
+    roots = temperatures_at(e1, e2, gamma_dot, phi, v_c)
+    if roots.size != 1:
+        raise ValueError(f"T_init=None is ambiguous: gamma_dot={gamma_dot} lies in the bistable "
+                         f"window of (e1, e2)=({e1}, {e2}); Grad's T = "
+                         f"{', '.join(f'{r:.6g}' for r in roots)}; pass T_init (e.g. one of these) "
+                         f"to choose a branch")
+    return float(roots[0])
+
+
 def flow_curve(e1, e2, phi=0.01, T_min=1e-3, T_max=1e2, n=400, v_c=1.0) -> SteadyState:
     """The steady state on a log-spaced T grid, with the fold temperatures inserted exactly and the
     grid densified around them (so plotted folds are sharp)."""

@@ -18,6 +18,7 @@ import time
 
 import numpy as np
 
+from granshear import theory
 from granshear.progress import Progress
 from granshear.restitution import StepRestitution, check_positive
 from granshear.simresult import ShearRunResult
@@ -75,14 +76,6 @@ def check_args(e1, e2, gamma_dot, n_particles, collisions_per_particle, phi, T_i
 
 def grad_temperatures(e1, e2, gamma_dot, phi):
     """Grad's steady temperatures at gamma_dot (sorted), from granshear.theory."""
-    try:
-        from granshear import theory
-    except ImportError:  # pragma: no cover - theory is part of the package now
-        # TODO: remove once theory is guaranteed: Bagnold T for e1 (low-shear branch)
-        e = e1
-        n = 6.0 * phi / math.pi
-        return np.array([5 * (2 + e) / (12 * math.pi * (1 - e) * (1 + e) ** 2 * (3 - e) ** 2)
-                         * gamma_dot ** 2 / n ** 2])
     return np.asarray(theory.temperatures_at(e1, e2, gamma_dot, phi), dtype=float)
 
 
@@ -273,14 +266,7 @@ def run_shear(e1, e2, gamma_dot, *, n_particles, collisions_per_particle, phi=0.
         if gamma_dot == 0.0:
             raise ValueError("T_init is required when gamma_dot = 0 (a cooling gas has no "
                              "steady temperature)")
-        roots = grad_temperatures(law.e1, law.e2, gamma_dot, phi)
-        if roots.size != 1:
-            raise ValueError(f"T_init=None is ambiguous: gamma_dot={gamma_dot} lies in the "
-                             f"bistable window of (e1, e2)=({law.e1}, {law.e2}); Grad's T = "
-                             f"{', '.join(f'{r:.6g}' for r in roots)}; pass T_init (e.g. one "
-                             f"of these) to choose a branch")
-        T_init = float(roots[0])
-        T_grad = T_init
+        T_init = T_grad = theory.unique_temperature(law.e1, law.e2, gamma_dot, phi)
     sample_dt = extra.get("sample_dt", None)
     if sample_dt is None:
         sample_dt = 0.5 / enskog_collision_frequency(T_init, phi)
@@ -408,7 +394,6 @@ def run_shear(e1, e2, gamma_dot, *, n_particles, collisions_per_particle, phi=0.
     ex["zeta_anisotropy_factor"] = zr_an
     if not law.is_elastic and res.T > 0:
         try:
-            from granshear import theory
             ex["zeta_theory_at_T"] = float(theory.zeta(law.e1, law.e2, res.T, phi))
             ex["zeta_theory_at_T_chi"] = float(theory.zeta(law.e1, law.e2, res.T, phi, chi=chi))
             ex["zeta_anisotropic_gaussian_chi"] = ex["zeta_theory_at_T_chi"] * zr_an

@@ -15,6 +15,7 @@ import math
 
 import numpy as np
 
+from granshear import theory
 from granshear.restitution import StepRestitution
 
 from . import kernels as K
@@ -33,14 +34,13 @@ def box_side(n_particles: int, phi: float) -> float:
 
 
 def chi_cs(phi: float) -> float:
-    """Carnahan–Starling contact value of the pair correlation, (1 - phi/2)/(1 - phi)^3."""
-    return (1.0 - 0.5 * phi) / (1.0 - phi) ** 3
+    """Carnahan–Starling contact value of the pair correlation (granshear.theory)."""
+    return theory.chi_carnahan_starling(phi)
 
 
 def enskog_collision_frequency(T: float, phi: float) -> float:
     """Collisions per particle per unit time of an equilibrium hard-sphere gas: 4 n chi sqrt(pi T)."""
-    n = 6.0 * phi / math.pi
-    return 4.0 * n * chi_cs(phi) * math.sqrt(math.pi * T)
+    return float(theory.collision_frequency(T, phi, chi_cs(phi)))
 
 
 class System:

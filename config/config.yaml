@@ -42,8 +42,8 @@ fig4:                     # phase diagram in (e1, e2)
 md:
   fig1:
     engine: edmd
-    n_particles: 1000
-    collisions_per_particle: 200
+    n_particles: 2000
+    collisions_per_particle: 3000
     seeds: [0]
     runtime_min: 30
     mem_mb: 1000
@@ -58,25 +58,26 @@ md:
         gamma_dot: [0.003, 0.01, 0.02, 0.05, 0.1]
   fig2:
     engine: edmd
-    n_particles: 1000
-    collisions_per_particle: 400
+    n_particles: 2000
+    collisions_per_particle: 4000
     seeds: [0]
     runtime_min: 60
     mem_mb: 1000
     sets:
       # Grad's bistable window for (0.80, 0.99) is 0.0137 < gamma_dot* < 0.0148 (~8% wide);
-      # MD's may be shifted by a few %, so both starts span about +-25% around it.
+      # MD's is shifted by a few % (density: collision rates x chi(phi) = 1.026; Grad's error), so
+      # both starts span -12% .. +12% around it, densest where the MD branches end.
       - e1: 0.80
         e2: 0.99
         branches: [lower, upper]
-        gamma_dot: [0.0105, 0.012, 0.013, 0.0138, 0.0143, 0.0147, 0.0155, 0.0165, 0.0185]
+        gamma_dot: [0.012, 0.013, 0.0134, 0.0138, 0.0143, 0.0147, 0.0151, 0.0155, 0.0165]
       - e1: 0.80
         e2: 0.99
         branches: [unique]
         gamma_dot: [0.004, 0.008, 0.03, 0.06]
   compare:                # supplementary figure: every point run by every engine listed here
     engines:
-      edmd: {n_particles: 2000, collisions_per_particle: 2000}
+      edmd: {n_particles: 2000, collisions_per_particle: 4000}
       dsmc: {n_particles: 10000, collisions_per_particle: 2000}
     seeds: [0]
     runtime_min: 60

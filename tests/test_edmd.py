@@ -190,26 +190,6 @@ def test_calendar_consistent_during_sheared_run():
         assert p.min() >= 0.0 and p.max() <= s.L     # y folded into the box at all times
 
 
-def test_cell_slot_growth_does_not_change_results():
-    """Cells start with (almost) no spare slots: run_events stops with ST_GROW, the slots are
-    enlarged and the run resumes; the result is identical bit for bit to a roomy run."""
-    runs = []
-    for tight in (False, True):
-        s = System(300, gamma_dot=0.4, e1=0.9, e2=0.99, T_init=1.0, seed=3, cell_size=1.0,
-                   log_collisions=3000)
-        if tight:
-            w = int(s.cells[:, 0].max()) + 2
-            s.cells = np.ascontiguousarray(s.cells[:, :w])
-            w0 = s.cells.shape[1]
-        s.run(n_collisions=3000)
-        assert s.check_calendar()
-        if tight:
-            assert s.cells.shape[1] > w0
-        runs.append((s.collision_log(), s.positions(), s.velocities()))
-    for a, b in zip(runs[0], runs[1]):
-        assert np.array_equal(a, b)
-
-
 def test_heap_update_random():
     rng = np.random.default_rng(0)
     n = 257

@@ -6,13 +6,11 @@ tested from Python. Units m = d = v_c = 1 (see :mod:`granshear`).
 State layout (arrays owned by :class:`granshear.edmd.system.System`)
 --------------------------------------------------------------------
 pos[N,8]            one cache line per particle: x, y, z (at the particle's own time), lab-frame
-                    vx, vy, vz, own time t, padding. (The ``vel`` and ``tloc`` arguments of the
+                    vx, vy, vz, own time t, next particle in the same cell (float; -1 = none). (The ``vel`` and ``tloc`` arguments of the
                     kernels are the same array, kept in the signatures for readability.)
-cell[N]             flat cell index c = cx + nc*(cy + nc*cz)
-cells[nc^3, W]      int32 cell slots: cells[c, 0] = occupancy n, cells[c, 1:n+1] the particles
-                    (one contiguous row per cell: a scan reads the ids without chasing a list);
-                    slot[N] each particle's column in its cell's row. Capacity W - 1 grows on
-                    demand (run_events returns ST_GROW when a cell became full)
+cell[N]             flat cell index c = cx + nc*(cy + nc*cz); head[nc^3] (int32, compact: stays
+                    in cache) the first particle of each cell's singly linked list, pos[:, 7] the
+                    links
 tcol, pcol, ccol    each particle's best collision candidate: time, partner, partner's collision
                     counter when it was predicted (the candidate is stale if count[partner] moved)
 tcell, dcell        next cell-crossing time and direction (0:+x 1:-x 2:+y 3:-y 4:+z 5:-z)
@@ -42,15 +40,15 @@ from granshear.restitution import e_step
 F_L, F_ELL, F_GD, F_F0, F_E1, F_E2, F_VC, F_GDL, F_TNOW, F_TEPOCH = range(10)
 N_FP = 10
 # ip indices
-I_N, I_NC, I_J, I_SNEXT, I_NCOLL, I_NLOG, I_LOGCAP, I_BAD, I_NEV = range(9)
-N_IP = 9
+I_N, I_NC, I_J, I_SNEXT, I_NCOLL, I_NLOG, I_LOGCAP, I_BAD = range(8)
+N_IP = 8
 # acc indices: kinetic integrals sum m int V_a V_b dt; collisional virial sum m dv1_a r12_b
 A_KXX, A_KYY, A_KZZ, A_KXY, A_CXX, A_CYY, A_CZZ, A_CXY, A_ELOST, A_NCOLL, A_NABOVE, \
     A_NCROSS, A_NSHIFT, A_NINVALID, A_KYZ, A_KXZ = range(16)
 N_ACC = 16
 
 # status codes returned by run_events
-ST_TSTOP, ST_MAXCOLL, ST_MAXEVENTS, ST_GROW, ST_COLLAPSE = 0, 1, 2, 3, -1
+ST_TSTOP, ST_MAXCOLL, ST_MAXEVENTS, ST_COLLAPSE = 0, 1, 2, -1
 
 COLLAPSE_DT = 1e-10   # two collisions of a particle closer than this (time units d/v_c) ...
 COLLAPSE_N = 100      # ... this many times in a row = inelastic collapse
@@ -270,25 +268,28 @@ def cell_of(x, y, z, ell, nc):
 
 
 @njit(cache=True, inline="always", _nrt=False)
-def cell_insert(i, c, cell, cells, slot):
-    """Append i to cell c: cells[c, 0] is the occupancy n, cells[c, 1:n+1] the particles."""
-    n = cells[c, 0] + 1
-    cells[c, n] = i
-    cells[c, 0] = n
-    slot[i] = n
+def cell_insert(i, c, cell, head, pos):
+    """Push i on cell c's list: head[c] is the first particle, pos[k, 7] the next (as a float, in
+    the particle's own cache line, so following the list costs no extra memory access)."""
+    pos[i, 7] = head[c]
+    head[c] = i
     cell[i] = c
 
 
 @njit(cache=True, inline="always", _nrt=False)
-def cell_remove(i, cell, cells, slot):
-    """Remove i from its cell: the cell's last particle takes i's slot."""
+def cell_remove(i, cell, head, pos):
+    """Unlink i from its cell's list (singly linked: walk from the head; cells hold ~1 particle)."""
     c = cell[i]
-    n = cells[c, 0]
-    s = slot[i]
-    last = cells[c, n]
-    cells[c, s] = last
-    slot[last] = s
-    cells[c, 0] = n - 1
+    k = head[c]
+    if k == i:
+        head[c] = int(pos[i, 7])
+        return
+    while True:
+        n = int(pos[k, 7])
+        if n == i:
+            pos[k, 7] = pos[i, 7]
+            return
+        k = n
 
 
 @njit(cache=True, inline="always", _nrt=False)
@@ -394,7 +395,7 @@ def gather_new(cx, cy, cz, d, nc, j, buf):
 
 
 @njit(cache=True, _nrt=False)
-def scan_list(i, buf, nb, t, delta, pos, vel, tloc, cells, tcol, pcol, ccol, count, heap,
+def scan_list(i, buf, nb, t, delta, pos, vel, tloc, head, tcol, pcol, ccol, count, heap,
               hpos, key, L, gdL):
     """Predict i against every particle of cells buf[:nb]; update both candidates.
 
@@ -411,9 +412,8 @@ def scan_list(i, buf, nb, t, delta, pos, vel, tloc, cells, tcol, pcol, ccol, cou
     best = tcol[i]
     bk = -1
     for q in range(nb):
-        c = buf[q]
-        for s in range(1, cells[c, 0] + 1):
-            k = cells[c, s]
+        k = head[buf[q]]
+        while k >= 0:
             if k != i:
                 tk = pair_time_from(xi, yi, zi, vxi, vyi, vzi, k, t, delta, pos, L, gdL)
                 if tk < INF:
@@ -427,6 +427,7 @@ def scan_list(i, buf, nb, t, delta, pos, vel, tloc, cells, tcol, pcol, ccol, cou
                         if tk < key[k]:
                             key[k] = tk
                             heap_update(k, heap, hpos, key)
+            k = int(pos[k, 7])
     if bk >= 0:
         tcol[i] = best
         pcol[i] = bk
@@ -434,12 +435,12 @@ def scan_list(i, buf, nb, t, delta, pos, vel, tloc, cells, tcol, pcol, ccol, cou
 
 
 @njit(cache=True, _nrt=False)
-def scan_all(i, t, delta, pos, vel, tloc, cell, cells, tcol, pcol, ccol, count, heap, hpos,
+def scan_all(i, t, delta, pos, vel, tloc, cell, head, tcol, pcol, ccol, count, heap, hpos,
              key, L, gdL, nc, j, buf, cdec):
     """Predict i against all particles of its (sheared) neighbourhood."""
     c = cell[i]
     nb = gather_all(cdec[c, 0], cdec[c, 1], cdec[c, 2], nc, j, buf)
-    scan_list(i, buf, nb, t, delta, pos, vel, tloc, cells, tcol, pcol, ccol, count, heap,
+    scan_list(i, buf, nb, t, delta, pos, vel, tloc, head, tcol, pcol, ccol, count, heap,
               hpos, key, L, gdL)
 
 
@@ -475,7 +476,7 @@ def le_delta(t, fp):
 
 # --------------------------------------------------------------------------- event loop
 @njit(cache=True)
-def run_events(pos, vel, tloc, cell, cells, slot, tcol, pcol, ccol, tcell, dcell, count,
+def run_events(pos, vel, tloc, cell, head, tcol, pcol, ccol, tcell, dcell, count,
                heap, hpos, key, lastt, rapid, fp, ip, acc, logbuf, cdec, t_stop, max_coll,
                max_events):
     """Process events in time order until t_stop, max_coll collisions or max_events events.
@@ -522,15 +523,16 @@ def run_events(pos, vel, tloc, cell, cells, slot, tcol, pcol, ccol, tcell, dcell
             for cz in range(nc):
                 for cx in range(nc):
                     ct = cx + nc * (top + nc * cz)
-                    for s in range(1, cells[ct, 0] + 1):
-                        i = cells[ct, s]
+                    i = head[ct]
+                    while i >= 0:
                         ti = tcol[i]
                         nb = gather_block(0, cx - j - 2, 1, cz - 1, 3, nc, buf, 0)
-                        scan_list(i, buf, nb, t, delta, pos, vel, tloc, cells, tcol, pcol,
+                        scan_list(i, buf, nb, t, delta, pos, vel, tloc, head, tcol, pcol,
                                   ccol, count, heap, hpos, key, L, gdL)
                         if tcol[i] < ti and tcol[i] < key[i]:
                             key[i] = tcol[i]
                             heap_update(i, heap, hpos, key)
+                        i = int(pos[i, 7])
             continue
         if tcell[e] <= tcol[e]:
             # ---------------- cell crossing (and Lees–Edwards re-imaging at the y edges)
@@ -600,10 +602,8 @@ def run_events(pos, vel, tloc, cell, cells, slot, tcol, pcol, ccol, tcell, dcell
                     pos[i, 3] += gdL
                     cx = min(max(int(x / ell), 0), nc - 1)
                     full = True
-            cell_remove(i, cell, cells, slot)
-            cn = cx + nc * (cy + nc * cz)
-            cell_insert(i, cn, cell, cells, slot)
-            grow = cells[cn, 0] == cells.shape[1] - 1
+            cell_remove(i, cell, head, pos)
+            cell_insert(i, cx + nc * (cy + nc * cz), cell, head, pos)
             tc, dc = crossing_time(i, t, pos, vel, cx, cy, cz, ell)
             tcell[i] = tc
             dcell[i] = dc
@@ -612,13 +612,10 @@ def run_events(pos, vel, tloc, cell, cells, slot, tcol, pcol, ccol, tcell, dcell
                 nb = gather_all(cx, cy, cz, nc, j, buf)
             else:
                 nb = gather_new(cx, cy, cz, d, nc, j, buf)
-            scan_list(i, buf, nb, t, delta, pos, vel, tloc, cells, tcol, pcol, ccol, count,
+            scan_list(i, buf, nb, t, delta, pos, vel, tloc, head, tcol, pcol, ccol, count,
                       heap, hpos, key, L, gdL)
             key[i] = min(tcol[i], tcell[i])
             heap_update(i, heap, hpos, key)
-            if grow:        # cell cn is full: the caller enlarges the slots, then resumes
-                ip[I_NEV] = nev
-                return ST_GROW
             continue
         # ---------------- collision candidate
         i = e
@@ -628,7 +625,7 @@ def run_events(pos, vel, tloc, cell, cells, slot, tcol, pcol, ccol, tcell, dcell
             # stale: the partner collided since; predict i afresh
             acc[A_NINVALID] += 1.0
             tcol[i] = INF
-            scan_all(i, t, delta, pos, vel, tloc, cell, cells, tcol, pcol, ccol, count, heap,
+            scan_all(i, t, delta, pos, vel, tloc, cell, head, tcol, pcol, ccol, count, heap,
                      hpos, key, L, gdL, nc, j, buf, cdec)
             key[i] = min(tcol[i], tcell[i])
             heap_update(i, heap, hpos, key)
@@ -700,9 +697,9 @@ def run_events(pos, vel, tloc, cell, cells, slot, tcol, pcol, ccol, tcell, dcell
         tc, dc = crossing_time(k, t, pos, vel, cdec[c, 0], cdec[c, 1], cdec[c, 2], ell)
         tcell[k] = tc
         dcell[k] = dc
-        scan_all(i, t, delta, pos, vel, tloc, cell, cells, tcol, pcol, ccol, count, heap,
+        scan_all(i, t, delta, pos, vel, tloc, cell, head, tcol, pcol, ccol, count, heap,
                  hpos, key, L, gdL, nc, j, buf, cdec)
-        scan_all(k, t, delta, pos, vel, tloc, cell, cells, tcol, pcol, ccol, count, heap,
+        scan_all(k, t, delta, pos, vel, tloc, cell, head, tcol, pcol, ccol, count, heap,
                  hpos, key, L, gdL, nc, j, buf, cdec)
         key[i] = min(tcol[i], tcell[i])
         heap_update(i, heap, hpos, key)
@@ -718,15 +715,14 @@ def decode_table(nc):
 
 
 @njit(cache=True)
-def build_cells(pos, cell, cells, slot, ell, nc):
-    """Fill the cell slots (cells must have room: see System._alloc_cells)."""
-    cells[:, 0] = 0
+def build_cells(pos, cell, head, ell, nc):
+    head[:] = -1
     for i in range(pos.shape[0]):
-        cell_insert(i, cell_of(pos[i, 0], pos[i, 1], pos[i, 2], ell, nc), cell, cells, slot)
+        cell_insert(i, cell_of(pos[i, 0], pos[i, 1], pos[i, 2], ell, nc), cell, head, pos)
 
 
 @njit(cache=True)
-def predict_all(pos, vel, tloc, cell, cells, tcol, pcol, ccol, tcell, dcell, count, heap,
+def predict_all(pos, vel, tloc, cell, head, tcol, pcol, ccol, tcell, dcell, count, heap,
                 hpos, key, fp, ip, cdec, t):
     """Fresh calendar at time t (all particles at t): crossings, all pair candidates, heap."""
     N = ip[I_N]
@@ -751,7 +747,7 @@ def predict_all(pos, vel, tloc, cell, cells, tcol, pcol, ccol, tcell, dcell, cou
         key[N] = INF
     heap_build(heap, hpos, key)
     for i in range(N):
-        scan_all(i, t, delta, pos, vel, tloc, cell, cells, tcol, pcol, ccol, count, heap,
+        scan_all(i, t, delta, pos, vel, tloc, cell, head, tcol, pcol, ccol, count, heap,
                  hpos, key, L, fp[F_GDL], nc, j, buf, cdec)
     for i in range(N):
         key[i] = min(tcol[i], tcell[i])

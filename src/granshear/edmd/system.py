@@ -127,7 +127,7 @@ class System:
         self.vel = self.R[:, 3:6]
         self.tloc = self.R[:, 6]
         self.cell = np.zeros(N, np.int64)
-        self.slot = np.zeros(N, np.int64)
+        self.head = -np.ones(nc ** 3, np.int32)   # cell lists: head + links in R[:, 7]
         self.tcol = np.full(N, np.inf)
         self.pcol = np.zeros(N, np.int64)
         self.ccol = np.zeros(N, np.int64)
@@ -158,8 +158,7 @@ class System:
         ip[K.I_LOGCAP] = int(log_collisions)
         self.cdec = K.decode_table(nc)
         self.t_epoch = 0.0          # absolute time at the current epoch start
-        self._alloc_cells()
-        K.build_cells(self.R, self.cell, self.cells, self.slot, self.ell, nc)
+        K.build_cells(self.R, self.cell, self.head, self.ell, nc)
         self._predict_all()
 
     # ------------------------------------------------------------------ set-up helpers
@@ -174,41 +173,18 @@ class System:
                 return pos
         raise RuntimeError(f"could not place {N} non-overlapping spheres at phi={self.phi}")
 
-    def _alloc_cells(self):
-        """Cell slot rows of width 16 k (int32) with room for twice the fullest cell now."""
-        nc, ell = self.nc, self.ell
-        c = np.minimum((self.R[:, 0:3] / ell).astype(np.int64), nc - 1)
-        c = np.maximum(c, 0)
-        nmax = int(np.bincount(c[:, 0] + nc * (c[:, 1] + nc * c[:, 2]), minlength=1).max())
-        w = 16 * ((2 * nmax + 1) // 16 + 1)
-        self.cells = np.zeros((nc ** 3, w), np.int32)
-
-    def _grow_cells(self):
-        """Double the slot capacity (same content, same order: results do not depend on it)."""
-        old = self.cells
-        self.cells = np.zeros((old.shape[0], 2 * old.shape[1]), np.int32)
-        self.cells[:, :old.shape[1]] = old
-
     def _predict_all(self):
-        K.predict_all(self.R, self.R, self.R, self.cell, self.cells, self.tcol,
+        K.predict_all(self.R, self.R, self.R, self.cell, self.head, self.tcol,
                       self.pcol, self.ccol, self.tcell, self.dcell, self.count, self.heap,
                       self.hpos, self.key, self.fp, self.ip, self.cdec, 0.0)
 
     # ------------------------------------------------------------------ driving
     def advance(self, t_stop: float, max_coll: int, max_events: int = 2 ** 62) -> int:
         """Run events until epoch time t_stop or max_coll collisions; no sync. Returns status."""
-        while True:
-            n0 = self.n_collisions
-            st = K.run_events(self.R, self.R, self.R, self.cell, self.cells, self.slot,
-                              self.tcol, self.pcol, self.ccol, self.tcell, self.dcell, self.count,
-                              self.heap, self.hpos, self.key, self.lastt, self.rapid, self.fp,
-                              self.ip, self.acc, self.logbuf, self.cdec, float(t_stop),
-                              int(max_coll), int(max_events))
-            if st != K.ST_GROW:
-                break
-            self._grow_cells()
-            max_coll -= self.n_collisions - n0
-            max_events -= int(self.ip[K.I_NEV])
+        st = K.run_events(self.R, self.R, self.R, self.cell, self.head, self.tcol, self.pcol,
+                          self.ccol, self.tcell, self.dcell, self.count, self.heap, self.hpos,
+                          self.key, self.lastt, self.rapid, self.fp, self.ip, self.acc,
+                          self.logbuf, self.cdec, float(t_stop), int(max_coll), int(max_events))
         if st == K.ST_COLLAPSE:
             i = int(self.ip[K.I_BAD])
             raise InelasticCollapseError(
@@ -346,12 +322,10 @@ class System:
             return False
         seen = np.zeros(self.N, bool)
         for c in range(self.nc ** 3):
-            n = int(self.cells[c, 0])
-            if n >= self.cells.shape[1] - 1:
-                return False
-            for s in range(1, n + 1):
-                k = int(self.cells[c, s])
-                if self.cell[k] != c or seen[k] or self.slot[k] != s:
+            k = int(self.head[c])
+            while k >= 0:
+                if self.cell[k] != c or seen[k]:
                     return False
                 seen[k] = True
+                k = int(self.R[k, 7])
         return bool(seen.all())

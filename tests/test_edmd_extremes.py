@@ -316,3 +316,14 @@ def test_N_1e5_short_run():
     r = md(0.8, 0.8, 0.02, 100_000, 10, timeout=300)
     assert_no_silent_nan(r)
     assert_steady_means_within(r, [("T/(0.953 Grad_chi)", r["ratio_T_chi"] / 0.953 - 1, 0.05)])
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "engine limitation (System.run): the chunk length is chunk_dt = 1/nu(T), unbounded as T -> 0, "
+    "so a cold sheared system runs one epoch whose clock grows to t = strain/gamma_dot instead of "
+    "being rebased (the module promises 'times never grow'); free-streaming x then drifts from the "
+    "exact x0 + gamma_dot*y*t by 1.4e-7 d at t = 1e5 (5e-4 d at 1e7) versus 1e-10 d with 100-unit "
+    "epochs. Fix: cap chunk_dt, e.g. at min(1/nu, 1/gamma_dot, a few L/v_max)."))
+def test_cold_sheared_run_keeps_clock_precision():
+    o = in_child(_free_stream, strain=1e5, chunk=None)
+    assert o["max_dx"] < 1e-8, o["max_dx"]

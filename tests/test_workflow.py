@@ -142,3 +142,19 @@ def test_end_to_end_tiny(workdir):
     counts = job_counts(r.stdout)
     counts.pop("warmup_numba", None)
     assert counts == {"theory_curve": 1, "fig3": 1, "all": 1}
+
+
+@pytest.mark.parametrize("preset", sorted(p.name for p in (ROOT / "config" / "presets").glob("*.yaml")))
+def test_presets_validate_and_resolve(workdir, preset):
+    """Every preset, merged over the default config, passes the schema and gives a DAG whose
+    simulations use the preset's engine and sizes."""
+    r = snakemake("-n", "-c2", "--configfile", f"config/presets/{preset}", cwd=workdir)
+    assert r.returncode == 0, r.stdout + r.stderr
+    from snakemake.utils import update_config
+
+    cfg = load("config.yaml")
+    update_config(cfg, load(f"presets/{preset}"))
+    counts = job_counts(r.stdout)
+    assert counts.get("run_md", 0) == sum(len(gcfg.md_jobs(cfg, f)) for f in gcfg.MD_FIGURES)
+    for fig in ("fig1", "fig2"):
+        assert {j["engine"] for j in gcfg.md_jobs(cfg, fig)} == {cfg["md"][fig]["engine"]}

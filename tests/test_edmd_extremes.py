@@ -318,12 +318,19 @@ def test_N_1e5_short_run():
     assert_steady_means_within(r, [("T/(0.953 Grad_chi)", r["ratio_T_chi"] / 0.953 - 1, 0.05)])
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "engine limitation (System.run): the chunk length is chunk_dt = 1/nu(T), unbounded as T -> 0, "
-    "so a cold sheared system runs one epoch whose clock grows to t = strain/gamma_dot instead of "
-    "being rebased (the module promises 'times never grow'); free-streaming x then drifts from the "
-    "exact x0 + gamma_dot*y*t by 1.4e-7 d at t = 1e5 (5e-4 d at 1e7) versus 1e-10 d with 100-unit "
-    "epochs. Fix: cap chunk_dt, e.g. at min(1/nu, 1/gamma_dot, a few L/v_max)."))
+# Found by this file (formerly a strict xfail): System.run's chunk length was 1/ν(T), unbounded as
+# T -> 0, so a cold sheared system ran one epoch whose clock grew to strain/γ̇ and x drifted by
+# 1.4e-7 d at t = 1e5. Chunks are now capped at ten box-crossing times (System.chunk_dt).
 def test_cold_sheared_run_keeps_clock_precision():
     o = in_child(_free_stream, strain=1e5, chunk=None)
     assert o["max_dx"] < 1e-8, o["max_dx"]
+
+
+def test_box_smaller_than_mean_free_path_is_flagged():
+    """N = 10 at φ = 0.01: L = 8.1 d < λ = 11.5 d, a Knudsen gas, 20–50 % off the dilute state."""
+    from granshear import edmd
+
+    r = edmd.run_shear(0.8, 0.8, 0.02, n_particles=10, collisions_per_particle=50, seed=1)
+    assert any(f.startswith("box_smaller_than_mean_free_path") for f in r.flags), r.flags
+    r = edmd.run_shear(0.8, 0.8, 0.02, n_particles=100, collisions_per_particle=20, seed=1)
+    assert not any(f.startswith("box_smaller") for f in r.flags), r.flags

@@ -277,6 +277,11 @@ def run_shear(e1, e2, gamma_dot, *, n_particles, collisions_per_particle, phi=0.
     sysm = System(N, phi=phi, gamma_dot=gamma_dot, e1=law.e1, e2=law.e2, T_init=T_init,
                   seed=seed, cell_size=cell_size)
     V = sysm.L ** 3
+    # a box smaller than a mean free path is a Knudsen gas, not the uniform dilute state of the
+    # theory (at φ = 0.01: N below ~30); the run goes on, but says so
+    mfp = 1.0 / (math.sqrt(2.0) * math.pi * (6.0 * phi / math.pi) * chi_cs(phi))
+    if sysm.L < mfp:
+        flags.append(f"box_smaller_than_mean_free_path(L={sysm.L:.3g}, mfp={mfp:.3g})")
     desc = extra.get("progress_desc") or (f"edmd e=({law.e1:g},{law.e2:g}) gd={gamma_dot:g} "
                                           f"N={N}")
     prog = Progress(budget, desc, unit="coll", log_every=log_every)

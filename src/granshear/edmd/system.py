@@ -227,9 +227,14 @@ class System:
         return a
 
     def chunk_dt(self) -> float:
-        """A time interval of about N/2 collisions at the current temperature."""
+        """A time interval of about N/2 collisions at the current temperature, and at most ten
+        box-crossing times: every chunk ends with a sync that rebases the clock, so even a cold,
+        nearly collisionless sheared gas (1/ν → ∞) never runs one epoch whose clock grows with the
+        strain (which costs the positions their precision)."""
         T = max(self.temperature(), 1e-300)
-        return 1.0 / enskog_collision_frequency(T, self.phi)
+        dt = 1.0 / enskog_collision_frequency(T, self.phi)
+        v = math.sqrt(T) + abs(self.gamma_dot) * self.L
+        return min(dt, 10.0 * self.L / v)
 
     def run(self, n_collisions: int | None = None, t: float | None = None) -> "System":
         """Advance by n_collisions collisions or by time t (whichever given; both: first reached).

@@ -21,7 +21,9 @@ if not tables:
 for t in tables:
     df = pd.read_csv(t)
     if df.empty:
-        problems.append(f"empty table: {t}")
+        # a flow curve without an S-shape has no fold points: its folds table is header-only
+        if t.parent.name != "folds" or not len(df.columns):
+            problems.append(f"empty table: {t}")
         continue
     num = df.select_dtypes("number")
     # NaN is allowed only in columns that say so by name (e.g. e2_critical where no boundary)

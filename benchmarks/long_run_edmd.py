@@ -30,7 +30,7 @@ t0 = time.perf_counter()
 r = edmd.run_shear(0.8, 0.8, 0.02, n_particles=a.n, collisions_per_particle=cpp, seed=11,
                    keep_series=True)
 wall = time.perf_counter() - t0
-T = np.asarray(r.extra.get("series_T", []), dtype=float)
+T = np.asarray(r.extra.get("series", {}).get("T", []), dtype=float)
 i0 = len(T) - int(round(r.n_collisions_steady / r.n_collisions * len(T)))
 quarters = [float(q.mean()) for q in np.array_split(T[i0:], 4)] if len(T) else []
 n = 6 * 0.01 / np.pi

@@ -94,7 +94,7 @@ from . import theory as _th
 from .progress import Progress
 from .restitution import StepRestitution, check_positive, e_step
 from .simresult import ShearRunResult
-from .stats import block_average, blocking_sem, detect_transient, drift_z
+from .stats import block_average, blocking_sem, drift_z, steady_start
 
 STREAMING_MODES = {"lie": 0, "strang": 1, "exact": 2}
 PHI_MAX = math.pi / (3.0 * math.sqrt(2.0))  # close packing; the Boltzmann limit wants φ ≪ 1
@@ -665,14 +665,7 @@ def analyse_shear(tr: DSMCTrace, gamma_dot: float) -> dict:
     pxy = tr.P[:, 3]
     eta = -pxy / gamma_dot
     pyz = tr.P[:, 1] - tr.P[:, 2]
-    starts, steady = [], True
-    for name, x in (("T", T), ("eta", eta), ("dT", dT)):
-        i0, ok = detect_transient(x)
-        starts.append(i0)
-        if not ok:
-            steady = False
-            flags.append(f"not_steady:{name}")
-    i0 = max(starts)
+    i0, steady = steady_start((("T", T), ("eta", eta), ("dT", dT)), flags)
     sl = slice(i0, None)
     # physical relaxation time of T at fixed γ̇: 1/(2 s ζ), s = d ln γ̇/d ln T (1/2 for constant e,
     # small near the folds of an S-shape): a floor for the autocorrelation time in the errors

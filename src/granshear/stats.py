@@ -93,6 +93,20 @@ def detect_transient(x, batch: int = 5) -> tuple[int, bool]:
     return d * batch, d < dmax
 
 
+def steady_start(named_series, flags: list) -> tuple[int, bool]:
+    """Start of the steady part shared by several series of one run: the latest MSER truncation
+    point of any of them, and whether all settled. ``named_series`` is ``[(name, x), ...]``; a
+    ``not_steady:<name>`` entry is appended to ``flags`` for each series that never settled."""
+    starts, steady = [], True
+    for name, x in named_series:
+        i0, ok = detect_transient(x)
+        starts.append(i0)
+        if not ok:
+            steady = False
+            flags.append(f"not_steady:{name}")
+    return max(starts), steady
+
+
 def drift_z(x) -> float:
     """|mean(first half) − mean(second half)| in units of its standard error (blocking estimate).
 

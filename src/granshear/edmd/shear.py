@@ -22,7 +22,7 @@ from granshear import theory
 from granshear.progress import Progress
 from granshear.restitution import StepRestitution, check_positive
 from granshear.simresult import ShearRunResult
-from granshear.stats import block_average, blocking_sem, detect_transient, drift_z
+from granshear.stats import block_average, blocking_sem, drift_z, steady_start
 
 from . import kernels as K
 from .system import System, chi_cs, enskog_collision_frequency
@@ -115,16 +115,8 @@ def analyse(series: dict, N: int, V: float, gamma_dot: float, flags: list) -> di
     pxy = P[:, 3]
     eta = -pxy / gamma_dot if gamma_dot > 0 else np.zeros_like(pxy)
     res = {}
-    steady = True
-    starts = []
     names = (("T", T), ("eta", eta), ("dT", dT)) if gamma_dot > 0 else (("T", T),)
-    for name, x in names:
-        i0, ok = detect_transient(x)
-        starts.append(i0)
-        if not ok:
-            steady = False
-            flags.append(f"not_steady:{name}")
-    i0 = max(starts)
+    i0, steady = steady_start(names, flags)
     sl = slice(i0, None)
     for name, x in (("T", T), ("dT", dT), ("eta", eta), ("P_xy", pxy),
                     ("P_xy_kinetic", Pk[:, 3]), ("P_xy_collisional", Pc[:, 3]),

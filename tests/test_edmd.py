@@ -393,3 +393,32 @@ def test_homogeneity_flag_on_synthetic_profiles():
     flags = []
     ok, _ = homogeneity(counts, band, N, 1.0, flags)
     assert ok is False
+
+
+def test_cell_overflow_lists():
+    """A cell holds 7 particles in its record and the rest in an overflow list: a box with ~12
+    particles per cell keeps a consistent calendar and gives the same collision sequence as
+    small cells (overflow empty), to round-off."""
+    logs = []
+    for cs in (1.25, 4.9):
+        s = System(1500, phi=0.1, gamma_dot=0.5, e1=0.9, e2=0.7, T_init=1.0, seed=2,
+                   cell_size=cs, log_collisions=300)
+        counts = s.cells[:K.KC * s.nc ** 3:K.KC]
+        if cs > 4:
+            assert (counts > K.KC - 1).mean() > 0.5          # overflow lists in use
+        else:
+            assert counts.max() <= K.KC - 1
+        for _ in range(3):
+            s.run(n_collisions=100)
+            assert s.check_calendar()
+            assert s.min_distance() > 1.0 - 1e-9
+        logs.append(s.collision_log())
+    assert _matching_prefix(logs[0], logs[1]) >= 150
+
+
+def test_check_calendar_detects_a_corrupted_cell():
+    s = System(300, gamma_dot=0.3, e1=0.9, e2=0.9, T_init=1.0, seed=1)
+    assert s.check_calendar()
+    c = int(s.cell[0])
+    s.cells[c * K.KC] += 1                                  # a phantom member
+    assert not s.check_calendar()

@@ -6,11 +6,19 @@ tested from Python. Units m = d = v_c = 1 (see :mod:`granshear`).
 State layout (arrays owned by :class:`granshear.edmd.system.System`)
 --------------------------------------------------------------------
 pos[N,8]            one cache line per particle: x, y, z (at the particle's own time), lab-frame
-                    vx, vy, vz, own time t, next particle in the same cell (float; -1 = none). (The ``vel`` and ``tloc`` arguments of the
+                    vx, vy, vz, own time t, pad. (The ``vel`` and ``tloc`` arguments of the
                     kernels are the same array, kept in the signatures for readability.)
-cell[N]             flat cell index c = cx + nc*(cy + nc*cz); head[nc^3] (int32, compact: stays
-                    in cache) the first particle of each cell's singly linked list, pos[:, 7] the
-                    links
+cell[N]             flat cell index c = cx + nc*(cy + nc*cz)
+cells, slot         cell contents as records of KC = 8 int32 (32 bytes, one cache line per two
+                    cells): cells[c*KC] = n, the number of particles in cell c, cells[c*KC + 1 :
+                    c*KC + 1 + min(n, 7)] its first 7 members, the rest (n > 7: rare, Poisson
+                    tail at ~0.5 per cell) in an overflow list with head cells[OV + c], OV =
+                    KC nc^3 (-1 = none) and links slot[N + k]. slot[i] is i's place in its
+                    record, -1 if in the overflow list; removal moves a later member into the
+                    hole. One cache line gives a cell's count and members, and a face scan copies
+                    the 9 cells' members into one candidate list without a branch per cell
+                    (measured: the linked lists' unpredictable "cell empty?" branches cost ~1/3
+                    of a scan)
 tcol, pcol, ccol    each particle's best collision candidate: time, partner, partner's collision
                     counter when it was predicted (the candidate is stale if count[partner] moved)
 tcell, dcell        next cell-crossing time and direction (0:+x 1:-x 2:+y 3:-y 4:+z 5:-z)
@@ -49,6 +57,7 @@ N_ACC = 16
 
 # status codes returned by run_events
 ST_TSTOP, ST_MAXCOLL, ST_MAXEVENTS, ST_COLLAPSE = 0, 1, 2, -1
+KC = 8                # int32 per cell record: count + 7 members (see the module docstring)
 
 COLLAPSE_DT = 1e-10   # two collisions of a particle closer than this (time units d/v_c) ...
 COLLAPSE_N = 100      # ... this many times in a row = inelastic collapse
@@ -268,28 +277,49 @@ def cell_of(x, y, z, ell, nc):
 
 
 @njit(cache=True, inline="always", _nrt=False)
-def cell_insert(i, c, cell, head, pos):
-    """Push i on cell c's list: head[c] is the first particle, pos[k, 7] the next (as a float, in
-    the particle's own cache line, so following the list costs no extra memory access)."""
-    pos[i, 7] = head[c]
-    head[c] = i
+def cell_insert(i, c, cell, cells, slot):
+    """Add i to cell c: in the record's next slot, or at the head of the overflow list."""
+    b = c * KC
+    n = cells[b]
+    if n < KC - 1:
+        cells[b + 1 + n] = i
+        slot[i] = n
+    else:
+        ov = cells.shape[0] - cells.shape[0] // (KC + 1) + c
+        slot[i] = -1
+        slot[cell.shape[0] + i] = cells[ov]
+        cells[ov] = i
+    cells[b] = n + 1
     cell[i] = c
 
 
 @njit(cache=True, inline="always", _nrt=False)
-def cell_remove(i, cell, head, pos):
-    """Unlink i from its cell's list (singly linked: walk from the head; cells hold ~1 particle)."""
+def cell_remove(i, cell, cells, slot):
+    """Take i out of its cell; a later member (the overflow head, else the last) fills the hole."""
+    N = cell.shape[0]
     c = cell[i]
-    k = head[c]
-    if k == i:
-        head[c] = int(pos[i, 7])
-        return
-    while True:
-        n = int(pos[k, 7])
-        if n == i:
-            pos[k, 7] = pos[i, 7]
-            return
-        k = n
+    b = c * KC
+    n = cells[b]
+    s = slot[i]
+    ov = cells.shape[0] - cells.shape[0] // (KC + 1) + c
+    if s < 0:                                   # i is in the overflow list: unlink it
+        k = cells[ov]
+        if k == i:
+            cells[ov] = slot[N + i]
+        else:
+            while slot[N + k] != i:
+                k = slot[N + k]
+            slot[N + k] = slot[N + i]
+    elif n > KC - 1:                            # refill the hole from the overflow list
+        h = cells[ov]
+        cells[ov] = slot[N + h]
+        cells[b + 1 + s] = h
+        slot[h] = s
+    else:
+        k = cells[b + n]
+        cells[b + 1 + s] = k
+        slot[k] = s
+    cells[b] = n - 1
 
 
 @njit(cache=True, inline="always", _nrt=False)
@@ -395,12 +425,36 @@ def gather_new(cx, cy, cz, d, nc, j, buf):
 
 
 @njit(cache=True, _nrt=False)
-def scan_list(i, buf, nb, t, delta, pos, vel, tloc, head, tcol, pcol, ccol, count, heap,
-              hpos, key, L, gdL):
+def scan_list(i, buf, nb, t, delta, pos, cells, slot, tcol, pcol, ccol, count, heap, hpos,
+              key, L, gdL, cand, tb):
     """Predict i against every particle of cells buf[:nb]; update both candidates.
 
-    The partner's heap entry is updated at once; i's own key is left to the caller.
+    Three passes: copy the cells' slots into cand (the first 4 slots of each cell
+    unconditionally, so an empty or singly occupied cell costs no branch), the contact
+    times of all candidates into tb (one loop without data-dependent branches), then the rare
+    hits. The partner's heap entry is updated at once; i's own key is left to the caller.
     """
+    N = cand.shape[0] - 8
+    m = 0
+    for q in range(nb):
+        base = buf[q] * KC
+        n = cells[base]
+        cand[m] = cells[base + 1]
+        cand[m + 1] = cells[base + 2]
+        cand[m + 2] = cells[base + 3]
+        cand[m + 3] = cells[base + 4]
+        if n > 4:
+            cand[m + 4] = cells[base + 5]
+            cand[m + 5] = cells[base + 6]
+            cand[m + 6] = cells[base + 7]
+            if n > KC - 1:
+                k = cells[cells.shape[0] - cells.shape[0] // (KC + 1) + buf[q]]
+                mm = m + KC - 1
+                while k >= 0:
+                    cand[mm] = k
+                    mm += 1
+                    k = slot[N + k]
+        m += n
     dti = t - pos[i, 6]
     vxi = pos[i, 3]
     vyi = pos[i, 4]
@@ -408,26 +462,26 @@ def scan_list(i, buf, nb, t, delta, pos, vel, tloc, head, tcol, pcol, ccol, coun
     xi = pos[i, 0] + vxi * dti
     yi = pos[i, 1] + vyi * dti
     zi = pos[i, 2] + vzi * dti
+    for q in range(m):
+        tb[q] = pair_time_from(xi, yi, zi, vxi, vyi, vzi, cand[q], t, delta, pos, L, gdL)
     ci = count[i]
     best = tcol[i]
     bk = -1
-    for q in range(nb):
-        k = head[buf[q]]
-        while k >= 0:
+    for q in range(m):
+        tk = tb[q]
+        if tk < INF:
+            k = cand[q]
             if k != i:
-                tk = pair_time_from(xi, yi, zi, vxi, vyi, vzi, k, t, delta, pos, L, gdL)
-                if tk < INF:
-                    if tk < best:
-                        best = tk
-                        bk = k
-                    if tk < tcol[k]:
-                        tcol[k] = tk
-                        pcol[k] = i
-                        ccol[k] = ci
-                        if tk < key[k]:
-                            key[k] = tk
-                            heap_update(k, heap, hpos, key)
-            k = int(pos[k, 7])
+                if tk < best:
+                    best = tk
+                    bk = k
+                if tk < tcol[k]:
+                    tcol[k] = tk
+                    pcol[k] = i
+                    ccol[k] = ci
+                    if tk < key[k]:
+                        key[k] = tk
+                        heap_update(k, heap, hpos, key)
     if bk >= 0:
         tcol[i] = best
         pcol[i] = bk
@@ -435,13 +489,13 @@ def scan_list(i, buf, nb, t, delta, pos, vel, tloc, head, tcol, pcol, ccol, coun
 
 
 @njit(cache=True, _nrt=False)
-def scan_all(i, t, delta, pos, vel, tloc, cell, head, tcol, pcol, ccol, count, heap, hpos,
-             key, L, gdL, nc, j, buf, cdec):
+def scan_all(i, t, delta, pos, cell, cells, slot, tcol, pcol, ccol, count, heap, hpos,
+             key, L, gdL, nc, j, buf, cdec, cand, tb):
     """Predict i against all particles of its (sheared) neighbourhood."""
     c = cell[i]
     nb = gather_all(cdec[c, 0], cdec[c, 1], cdec[c, 2], nc, j, buf)
-    scan_list(i, buf, nb, t, delta, pos, vel, tloc, head, tcol, pcol, ccol, count, heap,
-              hpos, key, L, gdL)
+    scan_list(i, buf, nb, t, delta, pos, cells, slot, tcol, pcol, ccol, count, heap,
+              hpos, key, L, gdL, cand, tb)
 
 
 # --------------------------------------------------------------------------- streaming
@@ -475,12 +529,16 @@ def le_delta(t, fp):
 
 
 # --------------------------------------------------------------------------- event loop
-@njit(cache=True)
-def run_events(pos, vel, tloc, cell, head, tcol, pcol, ccol, tcell, dcell, count,
-               heap, hpos, key, lastt, rapid, fp, ip, acc, logbuf, cdec, t_stop, max_coll,
-               max_events):
+@njit(cache=True, _nrt=False)
+def run_events(pos, vel, tloc, cell, cells, slot, tcol, pcol, ccol, tcell, dcell, count,
+               heap, hpos, key, lastt, rapid, fp, ip, acc, logbuf, cdec, img, buf, cand, tb,
+               t_stop, max_coll, max_events):
     """Process events in time order until t_stop, max_coll collisions or max_events events.
 
+    img (6 doubles), buf (64 ints), cand (N + 8 int32) and tb (N + 8 doubles) are scratch space
+    passed in by the caller, so the kernel
+    allocates nothing and runs without NRT reference counting (which, left on in this large
+    function, cost 13% of the event loop: numba could not prune the per-call increfs).
     Returns a status code ST_*; fp[F_TNOW] holds the time of the last event processed.
     """
     N = ip[I_N]
@@ -493,8 +551,6 @@ def run_events(pos, vel, tloc, cell, head, tcol, pcol, ccol, tcell, dcell, count
     e2 = fp[F_E2]
     vc = fp[F_VC]
     sheared = gd != 0.0
-    img = np.empty(6)
-    buf = np.empty(64, np.int64)
     ncoll = 0
     nev = 0
     while True:
@@ -523,16 +579,21 @@ def run_events(pos, vel, tloc, cell, head, tcol, pcol, ccol, tcell, dcell, count
             for cz in range(nc):
                 for cx in range(nc):
                     ct = cx + nc * (top + nc * cz)
-                    i = head[ct]
-                    while i >= 0:
+                    nct = cells[ct * KC]
+                    kov = cells[cells.shape[0] - cells.shape[0] // (KC + 1) + ct]
+                    for s_ in range(nct):
+                        if s_ < KC - 1:
+                            i = cells[ct * KC + 1 + s_]
+                        else:
+                            i = kov
+                            kov = slot[N + kov]
                         ti = tcol[i]
                         nb = gather_block(0, cx - j - 2, 1, cz - 1, 3, nc, buf, 0)
-                        scan_list(i, buf, nb, t, delta, pos, vel, tloc, head, tcol, pcol,
-                                  ccol, count, heap, hpos, key, L, gdL)
+                        scan_list(i, buf, nb, t, delta, pos, cells, slot, tcol, pcol,
+                                  ccol, count, heap, hpos, key, L, gdL, cand, tb)
                         if tcol[i] < ti and tcol[i] < key[i]:
                             key[i] = tcol[i]
                             heap_update(i, heap, hpos, key)
-                        i = int(pos[i, 7])
             continue
         if tcell[e] <= tcol[e]:
             # ---------------- cell crossing (and Lees–Edwards re-imaging at the y edges)
@@ -602,8 +663,8 @@ def run_events(pos, vel, tloc, cell, head, tcol, pcol, ccol, tcell, dcell, count
                     pos[i, 3] += gdL
                     cx = min(max(int(x / ell), 0), nc - 1)
                     full = True
-            cell_remove(i, cell, head, pos)
-            cell_insert(i, cx + nc * (cy + nc * cz), cell, head, pos)
+            cell_remove(i, cell, cells, slot)
+            cell_insert(i, cx + nc * (cy + nc * cz), cell, cells, slot)
             tc, dc = crossing_time(i, t, pos, vel, cx, cy, cz, ell)
             tcell[i] = tc
             dcell[i] = dc
@@ -612,8 +673,8 @@ def run_events(pos, vel, tloc, cell, head, tcol, pcol, ccol, tcell, dcell, count
                 nb = gather_all(cx, cy, cz, nc, j, buf)
             else:
                 nb = gather_new(cx, cy, cz, d, nc, j, buf)
-            scan_list(i, buf, nb, t, delta, pos, vel, tloc, head, tcol, pcol, ccol, count,
-                      heap, hpos, key, L, gdL)
+            scan_list(i, buf, nb, t, delta, pos, cells, slot, tcol, pcol, ccol, count,
+                      heap, hpos, key, L, gdL, cand, tb)
             key[i] = min(tcol[i], tcell[i])
             heap_update(i, heap, hpos, key)
             continue
@@ -625,8 +686,8 @@ def run_events(pos, vel, tloc, cell, head, tcol, pcol, ccol, tcell, dcell, count
             # stale: the partner collided since; predict i afresh
             acc[A_NINVALID] += 1.0
             tcol[i] = INF
-            scan_all(i, t, delta, pos, vel, tloc, cell, head, tcol, pcol, ccol, count, heap,
-                     hpos, key, L, gdL, nc, j, buf, cdec)
+            scan_all(i, t, delta, pos, cell, cells, slot, tcol, pcol, ccol, count, heap,
+                     hpos, key, L, gdL, nc, j, buf, cdec, cand, tb)
             key[i] = min(tcol[i], tcell[i])
             heap_update(i, heap, hpos, key)
             continue
@@ -697,10 +758,10 @@ def run_events(pos, vel, tloc, cell, head, tcol, pcol, ccol, tcell, dcell, count
         tc, dc = crossing_time(k, t, pos, vel, cdec[c, 0], cdec[c, 1], cdec[c, 2], ell)
         tcell[k] = tc
         dcell[k] = dc
-        scan_all(i, t, delta, pos, vel, tloc, cell, head, tcol, pcol, ccol, count, heap,
-                 hpos, key, L, gdL, nc, j, buf, cdec)
-        scan_all(k, t, delta, pos, vel, tloc, cell, head, tcol, pcol, ccol, count, heap,
-                 hpos, key, L, gdL, nc, j, buf, cdec)
+        scan_all(i, t, delta, pos, cell, cells, slot, tcol, pcol, ccol, count, heap,
+                 hpos, key, L, gdL, nc, j, buf, cdec, cand, tb)
+        scan_all(k, t, delta, pos, cell, cells, slot, tcol, pcol, ccol, count, heap,
+                 hpos, key, L, gdL, nc, j, buf, cdec, cand, tb)
         key[i] = min(tcol[i], tcell[i])
         heap_update(i, heap, hpos, key)
         key[k] = min(tcol[k], tcell[k])
@@ -711,19 +772,29 @@ def run_events(pos, vel, tloc, cell, head, tcol, pcol, ccol, tcell, dcell, count
 def decode_table(nc):
     """cdec[c] = (cx, cy, cz) for the flat cell index c = cx + nc (cy + nc cz)."""
     c = np.arange(nc ** 3, dtype=np.int64)
-    return np.ascontiguousarray(np.stack([c % nc, (c // nc) % nc, c // (nc * nc)], axis=1))
+    return np.ascontiguousarray(np.stack([c % nc, (c // nc) % nc, c // (nc * nc)], axis=1).astype(np.int16))
 
 
 @njit(cache=True)
-def build_cells(pos, cell, head, ell, nc):
-    head[:] = -1
+def fill_cells(cell, cells, slot):
+    """Cell records from the cell indices (particles in index order within a cell)."""
+    ov = cells.shape[0] - cells.shape[0] // (KC + 1)
+    cells[:ov] = 0
+    cells[ov:] = -1
+    for i in range(cell.shape[0]):
+        cell_insert(i, cell[i], cell, cells, slot)
+
+
+@njit(cache=True)
+def build_cells(pos, cell, cells, slot, ell, nc):
     for i in range(pos.shape[0]):
-        cell_insert(i, cell_of(pos[i, 0], pos[i, 1], pos[i, 2], ell, nc), cell, head, pos)
+        cell[i] = cell_of(pos[i, 0], pos[i, 1], pos[i, 2], ell, nc)
+    fill_cells(cell, cells, slot)
 
 
 @njit(cache=True)
-def predict_all(pos, vel, tloc, cell, head, tcol, pcol, ccol, tcell, dcell, count, heap,
-                hpos, key, fp, ip, cdec, t):
+def predict_all(pos, vel, tloc, cell, cells, slot, tcol, pcol, ccol, tcell, dcell, count,
+                heap, hpos, key, fp, ip, cdec, cand, tb, t):
     """Fresh calendar at time t (all particles at t): crossings, all pair candidates, heap."""
     N = ip[I_N]
     nc = ip[I_NC]
@@ -747,8 +818,8 @@ def predict_all(pos, vel, tloc, cell, head, tcol, pcol, ccol, tcell, dcell, coun
         key[N] = INF
     heap_build(heap, hpos, key)
     for i in range(N):
-        scan_all(i, t, delta, pos, vel, tloc, cell, head, tcol, pcol, ccol, count, heap,
-                 hpos, key, L, fp[F_GDL], nc, j, buf, cdec)
+        scan_all(i, t, delta, pos, cell, cells, slot, tcol, pcol, ccol, count, heap,
+                 hpos, key, L, fp[F_GDL], nc, j, buf, cdec, cand, tb)
     for i in range(N):
         key[i] = min(tcol[i], tcell[i])
     heap_build(heap, hpos, key)

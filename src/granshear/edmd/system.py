@@ -127,7 +127,10 @@ class System:
         self.vel = self.R[:, 3:6]
         self.tloc = self.R[:, 6]
         self.cell = np.zeros(N, np.int64)
-        self.head = -np.ones(nc ** 3, np.int32)   # cell lists: head + links in R[:, 7]
+        # cell contents: records of K.KC int32 + overflow heads; slots + overflow links
+        self.slot = np.zeros(2 * N, np.int32)
+        self._cand = np.zeros(N + 8, np.int32)   # scratch of the scans: candidates, times
+        self._tb = np.zeros(N + 8)
         self.tcol = np.full(N, np.inf)
         self.pcol = np.zeros(N, np.int64)
         self.ccol = np.zeros(N, np.int64)
@@ -157,8 +160,11 @@ class System:
         ip[K.I_SNEXT] = jc + 1
         ip[K.I_LOGCAP] = int(log_collisions)
         self.cdec = K.decode_table(nc)
+        self._img = np.zeros(6)                  # scratch of run_events (allocates nothing)
+        self._buf = np.zeros(64, np.int64)
         self.t_epoch = 0.0          # absolute time at the current epoch start
-        K.build_cells(self.R, self.cell, self.head, self.ell, nc)
+        self.cells = np.zeros(nc ** 3 * (K.KC + 1), np.int32)
+        K.build_cells(self.R, self.cell, self.cells, self.slot, self.ell, nc)
         self._predict_all()
 
     # ------------------------------------------------------------------ set-up helpers
@@ -174,17 +180,19 @@ class System:
         raise RuntimeError(f"could not place {N} non-overlapping spheres at phi={self.phi}")
 
     def _predict_all(self):
-        K.predict_all(self.R, self.R, self.R, self.cell, self.head, self.tcol,
-                      self.pcol, self.ccol, self.tcell, self.dcell, self.count, self.heap,
-                      self.hpos, self.key, self.fp, self.ip, self.cdec, 0.0)
+        K.predict_all(self.R, self.R, self.R, self.cell, self.cells, self.slot,
+                      self.tcol, self.pcol, self.ccol, self.tcell, self.dcell, self.count,
+                      self.heap, self.hpos, self.key, self.fp, self.ip, self.cdec, self._cand,
+                      self._tb, 0.0)
 
     # ------------------------------------------------------------------ driving
     def advance(self, t_stop: float, max_coll: int, max_events: int = 2 ** 62) -> int:
         """Run events until epoch time t_stop or max_coll collisions; no sync. Returns status."""
-        st = K.run_events(self.R, self.R, self.R, self.cell, self.head, self.tcol, self.pcol,
-                          self.ccol, self.tcell, self.dcell, self.count, self.heap, self.hpos,
-                          self.key, self.lastt, self.rapid, self.fp, self.ip, self.acc,
-                          self.logbuf, self.cdec, float(t_stop), int(max_coll), int(max_events))
+        st = K.run_events(self.R, self.R, self.R, self.cell, self.cells, self.slot, self.tcol,
+                          self.pcol, self.ccol, self.tcell, self.dcell, self.count, self.heap,
+                          self.hpos, self.key, self.lastt, self.rapid, self.fp, self.ip,
+                          self.acc, self.logbuf, self.cdec, self._img, self._buf, self._cand,
+                          self._tb, float(t_stop), int(max_coll), int(max_events))
         if st == K.ST_COLLAPSE:
             i = int(self.ip[K.I_BAD])
             raise InelasticCollapseError(
@@ -326,11 +334,20 @@ class System:
         if not np.array_equal(self.key[:self.N], np.minimum(self.tcol, self.tcell)):
             return False
         seen = np.zeros(self.N, bool)
-        for c in range(self.nc ** 3):
-            k = int(self.head[c])
-            while k >= 0:
-                if self.cell[k] != c or seen[k]:
+        KC, N, nc3 = K.KC, self.N, self.nc ** 3
+        for c in range(nc3):
+            n = int(self.cells[c * KC])
+            members = [int(k) for k in self.cells[c * KC + 1: c * KC + 1 + min(n, KC - 1)]]
+            k = int(self.cells[KC * nc3 + c])
+            while k >= 0 and len(members) <= N:
+                if self.slot[k] != -1:
+                    return False
+                members.append(k)
+                k = int(self.slot[N + k])
+            if len(members) != n:
+                return False
+            for s, k in enumerate(members):
+                if self.cell[k] != c or seen[k] or (s < KC - 1 and self.slot[k] != s):
                     return False
                 seen[k] = True
-                k = int(self.R[k, 7])
         return bool(seen.all())

@@ -48,8 +48,8 @@ from granshear.restitution import e_step
 F_L, F_ELL, F_GD, F_F0, F_E1, F_E2, F_VC, F_GDL, F_TNOW, F_TEPOCH = range(10)
 N_FP = 10
 # ip indices
-I_N, I_NC, I_J, I_SNEXT, I_NCOLL, I_NLOG, I_LOGCAP, I_BAD = range(8)
-N_IP = 8
+I_N, I_NC, I_J, I_SNEXT, I_NCOLL, I_NLOG, I_LOGCAP, I_BAD, I_TAG = range(9)
+N_IP = 9
 # acc indices: kinetic integrals sum m int V_a V_b dt; collisional virial sum m dv1_a r12_b
 A_KXX, A_KYY, A_KZZ, A_KXY, A_CXX, A_CYY, A_CZZ, A_CXY, A_ELOST, A_NCOLL, A_NABOVE, \
     A_NCROSS, A_NSHIFT, A_NINVALID, A_KYZ, A_KXZ = range(16)
@@ -394,9 +394,9 @@ def gather_block(row, xlo, nx, zlo, nz, nc, buf, nb):
 
 
 @njit(cache=True, _nrt=False)
-def gather_all(cx, cy, cz, nc, j, buf):
-    """All neighbour cells of cell (cx, cy, cz) (27, or 30 in a row next to the sheared boundary)."""
-    nb = 0
+def gather_all(cx, cy, cz, nc, j, buf, nb):
+    """All neighbour cells of cell (cx, cy, cz) (27, or 30 in a row next to the sheared boundary)
+    into buf[nb:]; returns the new end."""
     for dy in range(-1, 2):
         row, xlo, nx = row_cols(cx, cy, dy, nc, j)
         nb = gather_block(row, xlo, nx, cz - 1, 3, nc, buf, nb)
@@ -424,15 +424,12 @@ def gather_new(cx, cy, cz, d, nc, j, buf):
     return nb
 
 
-@njit(cache=True, _nrt=False)
-def scan_list(i, buf, nb, t, delta, pos, cells, slot, tcol, pcol, ccol, count, heap, hpos,
-              key, L, gdL, cand, tb):
-    """Predict i against every particle of cells buf[:nb]; update both candidates.
+@njit(cache=True, inline="always", _nrt=False)
+def gather_members(buf, nb, cells, slot, cand):
+    """Copy the members of cells buf[:nb] into cand; returns their number.
 
-    Three passes: copy the cells' slots into cand (the first 4 slots of each cell
-    unconditionally, so an empty or singly occupied cell costs no branch), the contact
-    times of all candidates into tb (one loop without data-dependent branches), then the rare
-    hits. The partner's heap entry is updated at once; i's own key is left to the caller.
+    The first 4 slots of each record are copied unconditionally, so an empty or singly occupied
+    cell costs no branch; cand has 8 spare entries at the end for that.
     """
     N = cand.shape[0] - 8
     m = 0
@@ -455,6 +452,13 @@ def scan_list(i, buf, nb, t, delta, pos, cells, slot, tcol, pcol, ccol, count, h
                     mm += 1
                     k = slot[N + k]
         m += n
+    return m
+
+
+@njit(cache=True, inline="always", _nrt=False)
+def contact_times(i, m, cand, t, delta, pos, L, gdL, tb, off):
+    """tb[off + q] = next contact time of i and cand[q] (inf if none), one loop without
+    data-dependent branches."""
     dti = t - pos[i, 6]
     vxi = pos[i, 3]
     vyi = pos[i, 4]
@@ -463,12 +467,18 @@ def scan_list(i, buf, nb, t, delta, pos, cells, slot, tcol, pcol, ccol, count, h
     yi = pos[i, 1] + vyi * dti
     zi = pos[i, 2] + vzi * dti
     for q in range(m):
-        tb[q] = pair_time_from(xi, yi, zi, vxi, vyi, vzi, cand[q], t, delta, pos, L, gdL)
+        tb[off + q] = pair_time_from(xi, yi, zi, vxi, vyi, vzi, cand[q], t, delta, pos, L, gdL)
+
+
+@njit(cache=True, inline="always", _nrt=False)
+def take_hits(i, m, cand, tb, off, tcol, pcol, ccol, count, heap, hpos, key):
+    """The rare finite contact times: i's best candidate, and each partner's if earlier than its
+    own (the partner's heap entry is updated at once; i's key is left to the caller)."""
     ci = count[i]
     best = tcol[i]
     bk = -1
     for q in range(m):
-        tk = tb[q]
+        tk = tb[off + q]
         if tk < INF:
             k = cand[q]
             if k != i:
@@ -489,13 +499,56 @@ def scan_list(i, buf, nb, t, delta, pos, cells, slot, tcol, pcol, ccol, count, h
 
 
 @njit(cache=True, _nrt=False)
+def scan_list(i, buf, nb, t, delta, pos, cells, slot, tcol, pcol, ccol, count, heap, hpos,
+              key, L, gdL, cand, tb):
+    """Predict i against every particle of cells buf[:nb]; update both candidates.
+
+    Three passes: the cells' members into cand, all contact times into tb, then the rare hits.
+    """
+    m = gather_members(buf, nb, cells, slot, cand)
+    contact_times(i, m, cand, t, delta, pos, L, gdL, tb, 0)
+    take_hits(i, m, cand, tb, 0, tcol, pcol, ccol, count, heap, hpos, key)
+
+
+@njit(cache=True, _nrt=False)
 def scan_all(i, t, delta, pos, cell, cells, slot, tcol, pcol, ccol, count, heap, hpos,
              key, L, gdL, nc, j, buf, cdec, cand, tb):
     """Predict i against all particles of its (sheared) neighbourhood."""
     c = cell[i]
-    nb = gather_all(cdec[c, 0], cdec[c, 1], cdec[c, 2], nc, j, buf)
+    nb = gather_all(cdec[c, 0], cdec[c, 1], cdec[c, 2], nc, j, buf, 0)
     scan_list(i, buf, nb, t, delta, pos, cells, slot, tcol, pcol, ccol, count, heap,
               hpos, key, L, gdL, cand, tb)
+
+
+@njit(cache=True, _nrt=False)
+def scan_two(i, k, t, delta, pos, cell, cells, slot, tcol, pcol, ccol, count, heap, hpos,
+             key, L, gdL, nc, j, buf, cdec, cand, tb, stamp, ip):
+    """scan_all(i) then scan_all(k) (same results), for the two partners of a collision: their
+    neighbourhoods overlap (the particles touch), so the union of cells is gathered once (cells
+    stamped with a per-call tag) and every member's row is loaded once for both contact times.
+    tb holds two halves of N + 8."""
+    ci = cell[i]
+    ck = cell[k]
+    nb = gather_all(cdec[ci, 0], cdec[ci, 1], cdec[ci, 2], nc, j, buf, 0)
+    if ck != ci:
+        tag = (ip[I_TAG] + 1) & 0x7FFFFFFF
+        ip[I_TAG] = tag
+        for q in range(nb):
+            stamp[buf[q]] = tag
+        nb2 = gather_all(cdec[ck, 0], cdec[ck, 1], cdec[ck, 2], nc, j, buf, nb)
+        n = nb
+        for q in range(nb, nb2):
+            c = buf[q]
+            if stamp[c] != tag:
+                buf[n] = c
+                n += 1
+        nb = n
+    m = gather_members(buf, nb, cells, slot, cand)
+    off = cand.shape[0]
+    contact_times(i, m, cand, t, delta, pos, L, gdL, tb, 0)
+    contact_times(k, m, cand, t, delta, pos, L, gdL, tb, off)
+    take_hits(i, m, cand, tb, 0, tcol, pcol, ccol, count, heap, hpos, key)
+    take_hits(k, m, cand, tb, off, tcol, pcol, ccol, count, heap, hpos, key)
 
 
 # --------------------------------------------------------------------------- streaming
@@ -532,10 +585,11 @@ def le_delta(t, fp):
 @njit(cache=True, _nrt=False)
 def run_events(pos, vel, tloc, cell, cells, slot, tcol, pcol, ccol, tcell, dcell, count,
                heap, hpos, key, lastt, rapid, fp, ip, acc, logbuf, cdec, img, buf, cand, tb,
-               t_stop, max_coll, max_events):
+               stamp, t_stop, max_coll, max_events):
     """Process events in time order until t_stop, max_coll collisions or max_events events.
 
-    img (6 doubles), buf (64 ints), cand (N + 8 int32) and tb (N + 8 doubles) are scratch space
+    img (6 doubles), buf (64 ints), cand (N + 8 int32), tb (2 (N + 8) doubles) and stamp (one int32
+    per cell, see scan_two) are scratch space
     passed in by the caller, so the kernel
     allocates nothing and runs without NRT reference counting (which, left on in this large
     function, cost 13% of the event loop: numba could not prune the per-call increfs).
@@ -670,7 +724,7 @@ def run_events(pos, vel, tloc, cell, cells, slot, tcol, pcol, ccol, tcell, dcell
             dcell[i] = dc
             delta = le_delta(t, fp) if sheared else 0.0
             if full:
-                nb = gather_all(cx, cy, cz, nc, j, buf)
+                nb = gather_all(cx, cy, cz, nc, j, buf, 0)
             else:
                 nb = gather_new(cx, cy, cz, d, nc, j, buf)
             scan_list(i, buf, nb, t, delta, pos, cells, slot, tcol, pcol, ccol, count,
@@ -758,10 +812,8 @@ def run_events(pos, vel, tloc, cell, cells, slot, tcol, pcol, ccol, tcell, dcell
         tc, dc = crossing_time(k, t, pos, vel, cdec[c, 0], cdec[c, 1], cdec[c, 2], ell)
         tcell[k] = tc
         dcell[k] = dc
-        scan_all(i, t, delta, pos, cell, cells, slot, tcol, pcol, ccol, count, heap,
-                 hpos, key, L, gdL, nc, j, buf, cdec, cand, tb)
-        scan_all(k, t, delta, pos, cell, cells, slot, tcol, pcol, ccol, count, heap,
-                 hpos, key, L, gdL, nc, j, buf, cdec, cand, tb)
+        scan_two(i, k, t, delta, pos, cell, cells, slot, tcol, pcol, ccol, count, heap,
+                 hpos, key, L, gdL, nc, j, buf, cdec, cand, tb, stamp, ip)
         key[i] = min(tcol[i], tcell[i])
         heap_update(i, heap, hpos, key)
         key[k] = min(tcol[k], tcell[k])

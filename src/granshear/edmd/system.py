@@ -126,22 +126,22 @@ class System:
         self.pos = self.R[:, 0:3]       # views
         self.vel = self.R[:, 3:6]
         self.tloc = self.R[:, 6]
-        self.cell = np.zeros(N, np.int64)
+        self.cell = np.zeros(N, np.int32)
         # cell contents: records of K.KC int32 + overflow heads; slots + overflow links
         self.slot = np.zeros(2 * N, np.int32)
         self._cand = np.zeros(N + 8, np.int32)   # scratch of the scans: candidates, times
-        self._tb = np.zeros(N + 8)
+        self._tb = np.zeros(2 * (N + 8))
         self.tcol = np.full(N, np.inf)
-        self.pcol = np.zeros(N, np.int64)
-        self.ccol = np.zeros(N, np.int64)
+        self.pcol = np.zeros(N, np.int32)
+        self.ccol = np.zeros(N, np.int32)
         self.tcell = np.full(N, np.inf)
-        self.dcell = np.zeros(N, np.int64)
-        self.count = np.zeros(N, np.int64)
-        self.heap = np.arange(N + 1, dtype=np.int64)
-        self.hpos = np.arange(N + 1, dtype=np.int64)
+        self.dcell = np.zeros(N, np.int32)
+        self.count = np.zeros(N, np.int32)
+        self.heap = np.arange(N + 1, dtype=np.int32)
+        self.hpos = np.arange(N + 1, dtype=np.int32)
         self.key = np.full(2 * (N + 1), np.inf)   # entry keys, then heap-ordered copies
         self.lastt = np.full(N, -np.inf)
-        self.rapid = np.zeros(N, np.int64)
+        self.rapid = np.zeros(N, np.int32)
         self.fp = np.zeros(K.N_FP)
         self.ip = np.zeros(K.N_IP, np.int64)
         self.acc = np.zeros(K.N_ACC)
@@ -162,6 +162,7 @@ class System:
         self.cdec = K.decode_table(nc)
         self._img = np.zeros(6)                  # scratch of run_events (allocates nothing)
         self._buf = np.zeros(64, np.int64)
+        self._stamp = np.zeros(nc ** 3, np.int32)
         self.t_epoch = 0.0          # absolute time at the current epoch start
         self.cells = np.zeros(nc ** 3 * (K.KC + 1), np.int32)
         K.build_cells(self.R, self.cell, self.cells, self.slot, self.ell, nc)
@@ -192,7 +193,8 @@ class System:
                           self.pcol, self.ccol, self.tcell, self.dcell, self.count, self.heap,
                           self.hpos, self.key, self.lastt, self.rapid, self.fp, self.ip,
                           self.acc, self.logbuf, self.cdec, self._img, self._buf, self._cand,
-                          self._tb, float(t_stop), int(max_coll), int(max_events))
+                          self._tb, self._stamp, float(t_stop), int(max_coll),
+                          int(max_events))
         if st == K.ST_COLLAPSE:
             i = int(self.ip[K.I_BAD])
             raise InelasticCollapseError(

@@ -344,22 +344,20 @@ def row_cols(cx, cy, dy, nc, j):
 @njit(cache=True, inline="always", _nrt=False)
 def crossing_time(i, t, pos, vel, cx, cy, cz, ell):
     """(absolute time, direction) of particle i's next cell-boundary crossing; pos[i] is at t,
-    in cell (cx, cy, cz)."""
+    in cell (cx, cy, cz). Written with selects, not branches: the signs of the velocity
+    components and which face comes first are coin flips for the branch predictor."""
     best = INF
     d = -1
     for a in range(3):
         ca = cx if a == 0 else (cy if a == 1 else cz)
         v = pos[i, 3 + a]
-        if v > 0.0:
-            dt = ((ca + 1) * ell - pos[i, a]) / v
-            if dt < best:
-                best = dt
-                d = 2 * a
-        elif v < 0.0:
-            dt = (ca * ell - pos[i, a]) / v
-            if dt < best:
-                best = dt
-                d = 2 * a + 1
+        up = v > 0.0
+        edge = (ca + 1) * ell if up else ca * ell
+        dt = (edge - pos[i, a]) / v if v != 0.0 else INF
+        da = 2 * a if up else 2 * a + 1
+        if dt < best:
+            d = da
+        best = min(dt, best)
     if best < 0.0:
         best = 0.0
     return t + best, d

@@ -1,4 +1,4 @@
-"""Numba kernels of the event-driven MD: pair prediction, heap, cells with Lees–Edwards, events.
+"""Numba kernels of the event-driven MD: pair prediction, calendar, cells with Lees–Edwards, events.
 
 Everything here works on plain typed arrays (float64 / int64) so each kernel can be called and
 tested from Python. Units m = d = v_c = 1 (see :mod:`granshear`).
@@ -23,9 +23,11 @@ tcol, pcol, ccol    each particle's best collision candidate: time, partner, par
                     counter when it was predicted (the candidate is stale if count[partner] moved)
 tcell, dcell        next cell-crossing time and direction (0:+x 1:-x 2:+y 3:-y 4:+z 5:-z)
 count[N]            collisions suffered by each particle (invalidation counters)
-heap, hpos, key     4-ary min-heap of N+1 entries keyed by particle: key[i] = min(tcol, tcell);
-                    entry N is the global Lees–Edwards column-shift event; key has 2(N+1)
-                    slots (see heap_update)
+key, cqi, cqf, ci   the event calendar: key[e] (N+1 entries) = min(tcol[e], tcell[e]) for particle
+                    e, entry N the global Lees–Edwards column-shift event; cqi, cqf, ci a Paul
+                    calendar queue over key (granshear.edmd.calendar: O(1) reinsertion, the
+                    minimum is cqi[CQ_TOP]; 2x faster than the 4-ary heap below, which is kept
+                    as the tested reference and the benchmark baseline)
 lastt, rapid        time of the last collision and the number of consecutive collisions closer than
                     COLLAPSE_DT (inelastic-collapse detector)
 fp (float64)        see the F_* indices; ip (int64) see the I_*; acc (float64) the A_* accumulators
@@ -43,6 +45,8 @@ import numpy as np
 from numba import njit
 
 from granshear.restitution import e_step
+
+from .calendar import I_TOP as CQ_TOP, cq_build, cq_update
 
 # fp indices
 F_L, F_ELL, F_GD, F_F0, F_E1, F_E2, F_VC, F_GDL, F_TNOW, F_TEPOCH = range(10)
@@ -469,10 +473,10 @@ def contact_times(i, m, cand, t, delta, pos, L, gdL, tb, off):
 
 
 @njit(cache=True, inline="always", _nrt=False)
-def take_hits(i, m, cand, tb, off, tcol, pcol, ccol, count, heap, hpos, key):
+def take_hits(i, m, cand, tb, off, tcol, pcol, ccol, count, key, cqi, cqf, ci):
     """The rare finite contact times: i's best candidate, and each partner's if earlier than its
-    own (the partner's heap entry is updated at once; i's key is left to the caller)."""
-    ci = count[i]
+    own (the partner's calendar entry is updated at once; i's key is left to the caller)."""
+    cnt_i = count[i]
     best = tcol[i]
     bk = -1
     for q in range(m):
@@ -486,10 +490,10 @@ def take_hits(i, m, cand, tb, off, tcol, pcol, ccol, count, heap, hpos, key):
                 if tk < tcol[k]:
                     tcol[k] = tk
                     pcol[k] = i
-                    ccol[k] = ci
+                    ccol[k] = cnt_i
                     if tk < key[k]:
                         key[k] = tk
-                        heap_update(k, heap, hpos, key)
+                        cq_update(k, key, cqi, cqf, ci)
     if bk >= 0:
         tcol[i] = best
         pcol[i] = bk
@@ -497,43 +501,43 @@ def take_hits(i, m, cand, tb, off, tcol, pcol, ccol, count, heap, hpos, key):
 
 
 @njit(cache=True, _nrt=False)
-def scan_list(i, buf, nb, t, delta, pos, cells, slot, tcol, pcol, ccol, count, heap, hpos,
-              key, L, gdL, cand, tb):
+def scan_list(i, buf, nb, t, delta, pos, cells, slot, tcol, pcol, ccol, count, key, cqi,
+              cqf, ci, L, gdL, cand, tb):
     """Predict i against every particle of cells buf[:nb]; update both candidates.
 
     Three passes: the cells' members into cand, all contact times into tb, then the rare hits.
     """
     m = gather_members(buf, nb, cells, slot, cand)
     contact_times(i, m, cand, t, delta, pos, L, gdL, tb, 0)
-    take_hits(i, m, cand, tb, 0, tcol, pcol, ccol, count, heap, hpos, key)
+    take_hits(i, m, cand, tb, 0, tcol, pcol, ccol, count, key, cqi, cqf, ci)
 
 
 @njit(cache=True, _nrt=False)
-def scan_all(i, t, delta, pos, cell, cells, slot, tcol, pcol, ccol, count, heap, hpos,
-             key, L, gdL, nc, j, buf, cdec, cand, tb):
+def scan_all(i, t, delta, pos, cell, cells, slot, tcol, pcol, ccol, count, key, cqi,
+             cqf, ci, L, gdL, nc, j, buf, cdec, cand, tb):
     """Predict i against all particles of its (sheared) neighbourhood."""
     c = cell[i]
     nb = gather_all(cdec[c, 0], cdec[c, 1], cdec[c, 2], nc, j, buf, 0)
-    scan_list(i, buf, nb, t, delta, pos, cells, slot, tcol, pcol, ccol, count, heap,
-              hpos, key, L, gdL, cand, tb)
+    scan_list(i, buf, nb, t, delta, pos, cells, slot, tcol, pcol, ccol, count, key,
+              cqi, cqf, ci, L, gdL, cand, tb)
 
 
 @njit(cache=True, _nrt=False)
-def scan_two(i, k, t, delta, pos, cell, cells, slot, tcol, pcol, ccol, count, heap, hpos,
-             key, L, gdL, nc, j, buf, cdec, cand, tb, stamp, ip):
+def scan_two(i, k, t, delta, pos, cell, cells, slot, tcol, pcol, ccol, count, key, cqi,
+             cqf, ci, L, gdL, nc, j, buf, cdec, cand, tb, stamp, ip):
     """scan_all(i) then scan_all(k) (same results), for the two partners of a collision: their
     neighbourhoods overlap (the particles touch), so the union of cells is gathered once (cells
     stamped with a per-call tag) and every member's row is loaded once for both contact times.
     tb holds two halves of N + 8."""
-    ci = cell[i]
-    ck = cell[k]
-    nb = gather_all(cdec[ci, 0], cdec[ci, 1], cdec[ci, 2], nc, j, buf, 0)
-    if ck != ci:
+    c_i = cell[i]
+    c_k = cell[k]
+    nb = gather_all(cdec[c_i, 0], cdec[c_i, 1], cdec[c_i, 2], nc, j, buf, 0)
+    if c_k != c_i:
         tag = (ip[I_TAG] + 1) & 0x7FFFFFFF
         ip[I_TAG] = tag
         for q in range(nb):
             stamp[buf[q]] = tag
-        nb2 = gather_all(cdec[ck, 0], cdec[ck, 1], cdec[ck, 2], nc, j, buf, nb)
+        nb2 = gather_all(cdec[c_k, 0], cdec[c_k, 1], cdec[c_k, 2], nc, j, buf, nb)
         n = nb
         for q in range(nb, nb2):
             c = buf[q]
@@ -545,8 +549,8 @@ def scan_two(i, k, t, delta, pos, cell, cells, slot, tcol, pcol, ccol, count, he
     off = cand.shape[0]
     contact_times(i, m, cand, t, delta, pos, L, gdL, tb, 0)
     contact_times(k, m, cand, t, delta, pos, L, gdL, tb, off)
-    take_hits(i, m, cand, tb, 0, tcol, pcol, ccol, count, heap, hpos, key)
-    take_hits(k, m, cand, tb, off, tcol, pcol, ccol, count, heap, hpos, key)
+    take_hits(i, m, cand, tb, 0, tcol, pcol, ccol, count, key, cqi, cqf, ci)
+    take_hits(k, m, cand, tb, off, tcol, pcol, ccol, count, key, cqi, cqf, ci)
 
 
 # --------------------------------------------------------------------------- streaming
@@ -582,7 +586,7 @@ def le_delta(t, fp):
 # --------------------------------------------------------------------------- event loop
 @njit(cache=True, _nrt=False)
 def run_events(pos, vel, tloc, cell, cells, slot, tcol, pcol, ccol, tcell, dcell, count,
-               heap, hpos, key, lastt, rapid, fp, ip, acc, logbuf, cdec, img, buf, cand, tb,
+               key, cqi, cqf, ci, lastt, rapid, fp, ip, acc, logbuf, cdec, img, buf, cand, tb,
                stamp, t_stop, max_coll, max_events):
     """Process events in time order until t_stop, max_coll collisions or max_events events.
 
@@ -606,7 +610,7 @@ def run_events(pos, vel, tloc, cell, cells, slot, tcol, pcol, ccol, tcell, dcell
     ncoll = 0
     nev = 0
     while True:
-        e = heap[0]
+        e = cqi[CQ_TOP]
         t = key[e]
         if t >= t_stop:
             return ST_TSTOP
@@ -624,7 +628,7 @@ def run_events(pos, vel, tloc, cell, cells, slot, tcol, pcol, ccol, tcell, dcell
             ip[I_SNEXT] += 1
             tsh = (ip[I_SNEXT] - fp[F_F0] * nc) / (gd * nc)
             key[N] = tsh if tsh > t else t
-            heap_update(N, heap, hpos, key)
+            cq_update(N, key, cqi, cqf, ci)
             acc[A_NSHIFT] += 1.0
             delta = le_delta(t, fp)
             top = nc - 1
@@ -642,10 +646,10 @@ def run_events(pos, vel, tloc, cell, cells, slot, tcol, pcol, ccol, tcell, dcell
                         ti = tcol[i]
                         nb = gather_block(0, cx - j - 2, 1, cz - 1, 3, nc, buf, 0)
                         scan_list(i, buf, nb, t, delta, pos, cells, slot, tcol, pcol,
-                                  ccol, count, heap, hpos, key, L, gdL, cand, tb)
+                                  ccol, count, key, cqi, cqf, ci, L, gdL, cand, tb)
                         if tcol[i] < ti and tcol[i] < key[i]:
                             key[i] = tcol[i]
-                            heap_update(i, heap, hpos, key)
+                            cq_update(i, key, cqi, cqf, ci)
             continue
         if tcell[e] <= tcol[e]:
             # ---------------- cell crossing (and Lees–Edwards re-imaging at the y edges)
@@ -726,22 +730,22 @@ def run_events(pos, vel, tloc, cell, cells, slot, tcol, pcol, ccol, tcell, dcell
             else:
                 nb = gather_new(cx, cy, cz, d, nc, j, buf)
             scan_list(i, buf, nb, t, delta, pos, cells, slot, tcol, pcol, ccol, count,
-                      heap, hpos, key, L, gdL, cand, tb)
+                      key, cqi, cqf, ci, L, gdL, cand, tb)
             key[i] = min(tcol[i], tcell[i])
-            heap_update(i, heap, hpos, key)
+            cq_update(i, key, cqi, cqf, ci)
             continue
         # ---------------- collision candidate
         i = e
-        k = pcol[i]
+        k = np.int64(pcol[i])
         delta = le_delta(t, fp) if sheared else 0.0
         if count[k] != ccol[i]:
             # stale: the partner collided since; predict i afresh
             acc[A_NINVALID] += 1.0
             tcol[i] = INF
-            scan_all(i, t, delta, pos, cell, cells, slot, tcol, pcol, ccol, count, heap,
-                     hpos, key, L, gdL, nc, j, buf, cdec, cand, tb)
+            scan_all(i, t, delta, pos, cell, cells, slot, tcol, pcol, ccol, count, key,
+                     cqi, cqf, ci, L, gdL, nc, j, buf, cdec, cand, tb)
             key[i] = min(tcol[i], tcell[i])
-            heap_update(i, heap, hpos, key)
+            cq_update(i, key, cqi, cqf, ci)
             continue
         stream(i, t, pos, vel, tloc, gd, acc)
         stream(k, t, pos, vel, tloc, gd, acc)
@@ -810,12 +814,12 @@ def run_events(pos, vel, tloc, cell, cells, slot, tcol, pcol, ccol, tcell, dcell
         tc, dc = crossing_time(k, t, pos, vel, cdec[c, 0], cdec[c, 1], cdec[c, 2], ell)
         tcell[k] = tc
         dcell[k] = dc
-        scan_two(i, k, t, delta, pos, cell, cells, slot, tcol, pcol, ccol, count, heap,
-                 hpos, key, L, gdL, nc, j, buf, cdec, cand, tb, stamp, ip)
+        scan_two(i, k, t, delta, pos, cell, cells, slot, tcol, pcol, ccol, count, key,
+                 cqi, cqf, ci, L, gdL, nc, j, buf, cdec, cand, tb, stamp, ip)
         key[i] = min(tcol[i], tcell[i])
-        heap_update(i, heap, hpos, key)
+        cq_update(i, key, cqi, cqf, ci)
         key[k] = min(tcol[k], tcell[k])
-        heap_update(k, heap, hpos, key)
+        cq_update(k, key, cqi, cqf, ci)
 
 
 # --------------------------------------------------------------------------- setup / sync
@@ -844,8 +848,8 @@ def build_cells(pos, cell, cells, slot, ell, nc):
 
 @njit(cache=True)
 def predict_all(pos, vel, tloc, cell, cells, slot, tcol, pcol, ccol, tcell, dcell, count,
-                heap, hpos, key, fp, ip, cdec, cand, tb, t):
-    """Fresh calendar at time t (all particles at t): crossings, all pair candidates, heap."""
+                key, cqi, cqf, ci, fp, ip, cdec, cand, tb, t):
+    """Fresh calendar at time t (all particles at t): crossings, all pair candidates, calendar."""
     N = ip[I_N]
     nc = ip[I_NC]
     L = fp[F_L]
@@ -866,13 +870,13 @@ def predict_all(pos, vel, tloc, cell, cells, slot, tcol, pcol, ccol, tcell, dcel
         key[N] = tsh if tsh > t else t
     else:
         key[N] = INF
-    heap_build(heap, hpos, key)
+    cq_build(key, cqi, cqf, ci, 0.0)
     for i in range(N):
-        scan_all(i, t, delta, pos, cell, cells, slot, tcol, pcol, ccol, count, heap,
-                 hpos, key, L, fp[F_GDL], nc, j, buf, cdec, cand, tb)
+        scan_all(i, t, delta, pos, cell, cells, slot, tcol, pcol, ccol, count, key,
+                 cqi, cqf, ci, L, fp[F_GDL], nc, j, buf, cdec, cand, tb)
     for i in range(N):
         key[i] = min(tcol[i], tcell[i])
-    heap_build(heap, hpos, key)
+    cq_build(key, cqi, cqf, ci, 0.0)
 
 
 @njit(cache=True, _nrt=False)

@@ -18,6 +18,7 @@ import numpy as np
 from granshear import theory
 from granshear.restitution import StepRestitution
 
+from . import calendar as CQ
 from . import kernels as K
 
 #: default target cell side in diameters (measured optimum at phi = 0.01, see benchmarks/bench_edmd.py:
@@ -137,9 +138,8 @@ class System:
         self.tcell = np.full(N, np.inf)
         self.dcell = np.zeros(N, np.int32)
         self.count = np.zeros(N, np.int32)
-        self.heap = np.arange(N + 1, dtype=np.int32)
-        self.hpos = np.arange(N + 1, dtype=np.int32)
-        self.key = np.full(2 * (N + 1), np.inf)   # entry keys, then heap-ordered copies
+        self.key = np.full(N + 1, np.inf)          # event calendar: keys + a calendar queue
+        self.cqi, self.cqf, self.ci = CQ.cq_alloc(N + 1)
         self.lastt = np.full(N, -np.inf)
         self.rapid = np.zeros(N, np.int32)
         self.fp = np.zeros(K.N_FP)
@@ -183,15 +183,15 @@ class System:
     def _predict_all(self):
         K.predict_all(self.R, self.R, self.R, self.cell, self.cells, self.slot,
                       self.tcol, self.pcol, self.ccol, self.tcell, self.dcell, self.count,
-                      self.heap, self.hpos, self.key, self.fp, self.ip, self.cdec, self._cand,
-                      self._tb, 0.0)
+                      self.key, self.cqi, self.cqf, self.ci, self.fp, self.ip, self.cdec,
+                      self._cand, self._tb, 0.0)
 
     # ------------------------------------------------------------------ driving
     def advance(self, t_stop: float, max_coll: int, max_events: int = 2 ** 62) -> int:
         """Run events until epoch time t_stop or max_coll collisions; no sync. Returns status."""
         st = K.run_events(self.R, self.R, self.R, self.cell, self.cells, self.slot, self.tcol,
-                          self.pcol, self.ccol, self.tcell, self.dcell, self.count, self.heap,
-                          self.hpos, self.key, self.lastt, self.rapid, self.fp, self.ip,
+                          self.pcol, self.ccol, self.tcell, self.dcell, self.count, self.key,
+                          self.cqi, self.cqf, self.ci, self.lastt, self.rapid, self.fp, self.ip,
                           self.acc, self.logbuf, self.cdec, self._img, self._buf, self._cand,
                           self._tb, self._stamp, float(t_stop), int(max_coll),
                           int(max_events))
@@ -224,7 +224,8 @@ class System:
             nc = self.nc
             tsh = (self.ip[K.I_SNEXT] - self.fp[K.F_F0] * nc) / (self.gamma_dot * nc)
             self.key[self.N] = max(tsh, 0.0)
-            K.heap_update(self.N, self.heap, self.hpos, self.key)
+        # every key moved by -t: the calendar's buckets are rebuilt (O(N), once per chunk)
+        CQ.cq_build(self.key, self.cqi, self.cqf, self.ci, 0.0)
         self.fp[K.F_TNOW] = 0.0
         self.t_epoch += t
         self.fp[K.F_TEPOCH] = self.t_epoch
@@ -262,7 +263,7 @@ class System:
                 self.sync(dt)
                 if self.time >= t_end:
                     break
-                if not np.isfinite(self.key[self.heap[0]]):
+                if not np.isfinite(self.key[self.cqi[CQ.I_TOP]]):
                     break               # nothing will ever happen again (all at rest)
             else:
                 self.sync()
@@ -331,7 +332,7 @@ class System:
 
     def check_calendar(self) -> bool:
         """Heap property, cell lists and key = min(tcol, tcell) consistency (for tests)."""
-        if not K.heap_check(self.heap, self.hpos, self.key):
+        if not CQ.cq_check(self.key, self.cqi, self.cqf, self.ci):
             return False
         if not np.array_equal(self.key[:self.N], np.minimum(self.tcol, self.tcell)):
             return False

@@ -35,9 +35,13 @@ def _check_constant_e(r):
     ex = r.extra
     assert r.steady, r.flags
     assert r.homogeneous, r.flags
-    # Grad (chi = 1, the paper) within 10%: Grad's own error (few %) + finite density (chi - 1 = 2.6%)
+    # Grad (chi = 1, the paper) within 10% + 3 standard errors of the run: Grad's own error (DSMC/Grad
+    # = 0.93 for T at e = 0.8) + finite density (chi - 1 = 2.6%) is ~9.5% at e = 0.8, and a 300k-
+    # collision run scatters by 0.5% (8 seeds at N = 1000: MD/Grad T = 0.898-0.920, mean 0.907), so
+    # a bare 10% bound failed for 1 seed in 8 with either engine version, on statistics alone.
     for q in ("T", "eta", "dT"):
-        assert abs(ex[f"ratio_{q}"] - 1.0) < 0.10, (q, ex[f"ratio_{q}"])
+        assert abs(ex[f"ratio_{q}"] - 1.0) < 0.10 + 3.0 * ex[f"ratio_{q}_err"], \
+            (q, ex[f"ratio_{q}"], ex[f"ratio_{q}_err"])
     # Bagnold's T for constant e is Grad's T (same formula) -- consistency of the references
     b = theory.bagnold(r.e1, r.gamma_dot, r.phi)
     assert float(b.T) == pytest.approx(ex["grad"]["T"], rel=1e-9)

@@ -63,16 +63,24 @@ def measure(N, gamma_dot, e1, e2, T, cell_size=None, n_coll=None, seed=1):
     s.run(n_collisions=2 * N)                       # warm-up (and compile, first time)
     s.read_acc()
     M = n_coll or max(200_000, 10 * N)
-    t0 = time.perf_counter()
-    s.run(n_collisions=M)
-    dt = time.perf_counter() - t0
+    # this VM's speed scatters by up to +-30 % between repetitions (memory latency shared with
+    # other tenants): three back-to-back repetitions, the median is the figure, the best is kept
+    reps = []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        s.run(n_collisions=M)
+        reps.append(time.perf_counter() - t0)
+    dt = sorted(reps)[1]
+    M3 = 3 * M
     a = s.acc
     nev = a[K.A_NCOLL] + a[K.A_NCROSS] + a[K.A_NINVALID] + a[K.A_NSHIFT]
     return dict(N=N, gamma_dot=gamma_dot, e1=e1, e2=e2, T_init=T, cell_size_target=cell_size,
                 cell_side=s.ell, n_cells_per_side=s.nc, collisions=M, seconds=dt,
-                collisions_per_s=M / dt, events_per_collision=nev / a[K.A_NCOLL],
+                seconds_repetitions=reps, collisions_per_s=M / dt,
+                collisions_per_s_best=M / min(reps), events_per_collision=nev / a[K.A_NCOLL],
                 crossings_per_collision=a[K.A_NCROSS] / a[K.A_NCOLL],
-                ns_per_event=dt / nev * 1e9, T_end=s.temperature())
+                ns_per_event=sum(reps) / nev * 1e9, T_end=s.temperature(),
+                collisions_timed=M3)
 
 
 def main():
@@ -94,10 +102,11 @@ def main():
     rows = {"compile": compile_times()}
     print(f"numba compile: cold cache {rows['compile']['cold_cache_s']:.1f} s, warm cache "
           f"{rows['compile']['warm_cache_s']:.1f} s (import + N=200 run, fresh processes)")
-    print(f"{'case':<34}{'N':>8}{'cell':>7}{'coll/s':>11}{'ev/coll':>9}{'ns/ev':>8}")
+    print(f"{'case':<34}{'N':>8}{'cell':>7}{'coll/s':>11}{'best':>11}{'ev/coll':>9}{'ns/ev':>8}")
 
     def show(tag, r):
         print(f"{tag:<34}{r['N']:>8}{r['cell_side']:>7.2f}{r['collisions_per_s']:>11.3e}"
+              f"{r['collisions_per_s_best']:>11.3e}"
               f"{r['events_per_collision']:>9.2f}{r['ns_per_event']:>8.0f}", flush=True)
 
     main_runs = []

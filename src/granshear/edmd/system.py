@@ -131,7 +131,7 @@ class System:
         # cell contents: records of K.KC int32 + overflow heads; slots + overflow links
         self.slot = np.zeros(2 * N, np.int32)
         self._cand = np.zeros(N + 8, np.int32)   # scratch of the scans: candidates, times
-        self._tb = np.zeros(2 * (N + 8))
+        self._tb = np.zeros((8, N + 8))
         self.tcol = np.full(N, np.inf)
         self.pcol = np.zeros(N, np.int32)
         self.ccol = np.zeros(N, np.int32)

@@ -422,3 +422,12 @@ def test_check_calendar_detects_a_corrupted_cell():
     c = int(s.cell[0])
     s.cells[c * K.KC] += 1                                  # a phantom member
     assert not s.check_calendar()
+
+
+def test_state_rows_are_cache_line_aligned():
+    """One 64-byte row per particle, starting on a cache-line boundary (numpy's own allocations
+    start at 16 mod 64 here, which split every row over two lines)."""
+    for N in (300, 5000):
+        s = System(N, gamma_dot=0.1, e1=0.9, e2=0.9, T_init=1.0, seed=1)
+        assert s.R.shape == (N, 8) and s.R.flags["C_CONTIGUOUS"]
+        assert s.R.ctypes.data % 64 == 0

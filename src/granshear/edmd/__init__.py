@@ -1,6 +1,7 @@
 """Event-driven molecular dynamics of inelastic hard spheres under Lees–Edwards shear.
 
-- :mod:`.kernels`   numba kernels (pair prediction, heap calendar, sheared cells, event loop)
+- :mod:`.kernels`   numba kernels (pair prediction, sheared cells, event loop)
+- :mod:`.calendar`  the event calendar: a Paul calendar queue
 - :mod:`.system`    :class:`System`: state, set-up, chunked driver, state access
 - :mod:`.reference` brute-force O(N^2) reference engine for tests
 - :mod:`.shear`     :func:`run_shear`: one steady-shear run -> ShearRunResult

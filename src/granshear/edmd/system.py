@@ -26,6 +26,16 @@ from . import kernels as K
 DEFAULT_CELL_SIZE = 3.0
 
 
+def aligned_zeros(shape, dtype, align=64):
+    """np.zeros whose data start on an `align`-byte boundary (numpy's own start at 16 mod 64 here,
+    so every 64-byte particle row straddled two cache lines)."""
+    n = int(np.prod(shape))
+    size = np.dtype(dtype).itemsize
+    buf = np.zeros(n + align // size, dtype)
+    off = (-buf.ctypes.data % align) // size
+    return buf[off:off + n].reshape(shape)
+
+
 class InelasticCollapseError(RuntimeError):
     """The event rate diverged: a particle collided > COLLAPSE_N times within COLLAPSE_DT each."""
 
@@ -121,7 +131,7 @@ class System:
         else:
             vel = np.array(velocities, dtype=np.float64).reshape(N, 3)
         # one row of 8 doubles per particle (x y z vx vy vz t pad): one cache line per particle
-        self.R = np.zeros((N, 8))
+        self.R = aligned_zeros((N, 8), np.float64)
         self.R[:, 0:3] = pos
         self.R[:, 3:6] = vel
         self.pos = self.R[:, 0:3]       # views

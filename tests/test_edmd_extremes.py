@@ -156,9 +156,10 @@ def test_near_elastic_long_agrees_with_boltzmann(e1):
     (eta, range +4.9 ... +12.7 %), while DSMC/Grad_chi - 1 = +1 ... +2 % (T) and +2 ... +4 % (eta;
     4 runs, N = 2000-10^4; at N = 2000 DSMC is itself not steady within 4000 collisions per
     particle, hence N = 5000). Grad is right for the Boltzmann equation here; the MD's excess is MD
-    physics (collisional transfer, which Grad and DSMC leave out, ~2 % at phi = 0.01, plus a
-    finite-N part: +2.5 and +5.3 % in T for two seeds at N = 2000), and the former Grad band
-    (3 % / 6 % + 3 sigma) failed for 1 of the 11 runs (eta +12.7 % against a 12.5 % band).
+    physics at phi = 0.01 and not a finite-N effect (N = 500, 1000, 2000, 4000, 3 seeds each:
+    +3.7 ... +8.4 % in T, no trend in N); collisional transfer, which Grad and DSMC leave out, is
+    1.7 % of P_xy. The former Grad band (3 % / 6 % + 3 sigma) failed for 1 of the 11 runs (eta
+    +12.7 % against a 12.5 % band).
     """
     ref = in_child(_dsmc, e1=e1, e2=0.999, gamma_dot=0.02, N=5000, cpp=4000, timeout=300)
     assert ref["steady"]

@@ -5,6 +5,7 @@ import math
 
 import numpy as np
 import pytest
+from numba import njit
 from scipy import stats
 
 from granshear import edmd
@@ -229,6 +230,48 @@ def test_pair_time_citardauq_and_overlap():
     pos = [[0.0, 0.0, 0.0], [0.9, 0.0, 0.0]]
     assert pt(pos, vel, t=0.5, tl=(0.5, 0.5)) == 0.5
     assert pt(pos, [[-1.0, 0.0, 0.0], [0.0, 0.0, 0.0]]) == np.inf
+
+
+@njit(error_model="numpy")
+def _contact_times_all(i, t, delta, R, L, gdL):
+    N = R.shape[0]
+    cand = np.arange(N + 8).astype(np.int32)
+    tb = np.zeros((8, N + 8))
+    K.contact_times(i, N, cand, t, delta, R, L, gdL, tb, 6)
+    ref = np.empty(N)
+    for k in range(N):
+        ref[k] = K.pair_time(i, k, t, delta, R, R, R, L, gdL)
+    return tb[6, :N].copy(), ref
+
+
+def test_branch_free_contact_times_equal_pair_time():
+    """The scans' two-loop, select-based contact times are the branchy pair_time, bit for bit:
+    a dense sheared box with particles at their own times, every Lees–Edwards image case,
+    overlapping pairs (approaching and separating) and i itself. Particle 1 overlaps particle 0
+    and approaches it; particle 2 hits particle 0 through the image below, where the offset
+    delta ~ L needs the second periodic wrap in x."""
+    rng = np.random.default_rng(5)
+    N, L, gd = 400, 12.0, 0.7
+    delta_max = L - 1e-9
+    pos = rng.random((N, 3)) * L
+    vel = rng.standard_normal((N, 3)) * 2.0
+    pos[0], vel[0] = [L - 0.1, 1.0, 5.0], [0.0, 0.0, 0.0]
+    pos[1], vel[1] = pos[0] + [-0.6, 0.1, 0.0], [1.0, 0.0, 0.0]
+    pos[2] = [pos[0, 0] + 0.8 + delta_max - 2 * L, pos[0, 1] + L - 2.0, pos[0, 2]]
+    vel[2] = [gd * L - 0.8, 2.0, 0.0]
+    R = _rows(pos, vel, 0.0)
+    R[3:, 6] = -rng.random(N - 3)                      # own times before t = 0
+    found = 0
+    for i in (0, 7, 123, 250, 399):
+        for delta in (0.0, 0.3, delta_max):
+            got, ref = _contact_times_all(i, 0.0, delta, R, L, gd * L)
+            np.testing.assert_array_equal(got, ref)
+            found += np.isfinite(ref).sum()
+    assert found > 50                                  # many finite times compared, not only inf
+    t0 = _contact_times_all(0, 0.0, delta_max, R, L, gd * L)[0]
+    assert t0[1] == 0.0                                # overlapping and approaching: at once
+    assert t0[2] == pytest.approx((math.hypot(0.8, 2.0) - 1.0) / math.hypot(0.8, 2.0), rel=1e-6)
+    assert t0[0] == np.inf                             # i itself
 
 
 # ----------------------------------------------------------------------------- sheared energy balance

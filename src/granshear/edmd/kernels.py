@@ -125,50 +125,6 @@ def pair_time(i, k, t, delta, pos, vel, tloc, L, gdL):
     return t + dt
 
 
-@njit(cache=True, inline="always", _nrt=False)
-def pair_time_from(xi, yi, zi, vxi, vyi, vzi, k, t, delta, pos, L, gdL):
-    """pair_time with particle i's position at t and velocity given as scalars (hoisted)."""
-    dtk = t - pos[k, 6]
-    dx = (pos[k, 0] + pos[k, 3] * dtk) - xi
-    dy = (pos[k, 1] + pos[k, 4] * dtk) - yi
-    dz = (pos[k, 2] + pos[k, 5] * dtk) - zi
-    dvx = pos[k, 3] - vxi
-    dvy = pos[k, 4] - vyi
-    dvz = pos[k, 5] - vzi
-    half = 0.5 * L
-    if dy > half:
-        dy -= L
-        dx -= delta
-        dvx -= gdL
-    elif dy < -half:
-        dy += L
-        dx += delta
-        dvx += gdL
-    if dx > half:
-        dx -= L
-        if dx > half:
-            dx -= L
-    elif dx < -half:
-        dx += L
-        if dx < -half:
-            dx += L
-    if dz > half:
-        dz -= L
-    elif dz < -half:
-        dz += L
-    b = dx * dvx + dy * dvy + dz * dvz
-    c = dx * dx + dy * dy + dz * dz - 1.0
-    a = dvx * dvx + dvy * dvy + dvz * dvz
-    disc = b * b - a * c
-    # one well-predicted branch (most tested pairs miss) instead of a 50/50 one on the sign of b
-    if not ((b < 0.0) & (disc >= 0.0)):
-        return INF
-    dt = c / (-b + math.sqrt(disc))
-    if dt < 0.0:
-        dt = 0.0
-    return t + dt
-
-
 @njit(cache=True, _nrt=False)
 def le_image(i, k, delta, pos, vel, L, gdL, out):
     """r_i - r_k and v_i - v_k (k's nearest Lees–Edwards image) into out[0:3], out[3:6].
@@ -281,6 +237,12 @@ def cell_of(x, y, z, ell, nc):
 
 
 @njit(cache=True, inline="always", _nrt=False)
+def overflow_slot(cells, c):
+    """Index in ``cells`` of cell c's overflow-list head (after the nc^3 records of KC int32)."""
+    return cells.shape[0] - cells.shape[0] // (KC + 1) + c
+
+
+@njit(cache=True, inline="always", _nrt=False)
 def cell_insert(i, c, cell, cells, slot):
     """Add i to cell c: in the record's next slot, or at the head of the overflow list."""
     b = c * KC
@@ -289,7 +251,7 @@ def cell_insert(i, c, cell, cells, slot):
         cells[b + 1 + n] = i
         slot[i] = n
     else:
-        ov = cells.shape[0] - cells.shape[0] // (KC + 1) + c
+        ov = overflow_slot(cells, c)
         slot[i] = -1
         slot[cell.shape[0] + i] = cells[ov]
         cells[ov] = i
@@ -305,7 +267,7 @@ def cell_remove(i, cell, cells, slot):
     b = c * KC
     n = cells[b]
     s = slot[i]
-    ov = cells.shape[0] - cells.shape[0] // (KC + 1) + c
+    ov = overflow_slot(cells, c)
     if s < 0:                                   # i is in the overflow list: unlink it
         k = cells[ov]
         if k == i:
@@ -443,7 +405,7 @@ def gather_members(buf, nb, cells, slot, cand):
         cand[m + 1] = cells[base + 2]
         cand[m + 2] = cells[base + 3]
         if n > KC - 1:
-            k = cells[cells.shape[0] - cells.shape[0] // (KC + 1) + buf[q]]
+            k = cells[overflow_slot(cells, buf[q])]
             mm = m + KC - 1
             while k >= 0:
                 cand[mm] = k
@@ -461,7 +423,7 @@ def contact_times(i, m, cand, t, delta, pos, L, gdL, tb, row):
     velocity into the staging rows tb[0:6], independent loads that overlap), the second only
     computes, without a branch (selects for the Lees–Edwards image, the periodic wrap and the
     approach/miss test; the root is c / (sqrt(disc) - b), citardauq, clamped at 0 for an
-    overlapping approaching pair). Same numbers as pair_time_from; measured 13 % faster per
+    overlapping approaching pair). Same numbers as pair_time (tested); measured 13 % faster per
     face scan than one loop with its branches. The root is computed for every pair, so callers
     use error_model="numpy": 0/0 (a pair at rest relative to i, or i itself) gives NaN, which the
     final select discards, instead of raising.
@@ -622,12 +584,11 @@ def run_events(pos, vel, tloc, cell, cells, slot, tcol, pcol, ccol, tcell, dcell
                stamp, t_stop, max_coll, max_events):
     """Process events in time order until t_stop, max_coll collisions or max_events events.
 
-    img (6 doubles), buf (64 ints), cand (N + 8 int32), tb (8 x (N + 8) doubles: staging rows
-    and contact times, see contact_times) and stamp (one int32
-    per cell, see scan_two) are scratch space
-    passed in by the caller, so the kernel
-    allocates nothing and runs without NRT reference counting (which, left on in this large
-    function, cost 13% of the event loop: numba could not prune the per-call increfs).
+    img (6 doubles), buf (64 ints), cand (N + 8 int32), tb (8 x (N + 8) doubles: staging rows and
+    contact times, see contact_times) and stamp (one int32 per cell, see scan_two) are scratch
+    space passed in by the caller, so the kernel allocates nothing and runs without NRT reference
+    counting (which, left on in this large function, was 13% of the event loop's samples: numba
+    could not prune the per-call increfs).
     Returns a status code ST_*; fp[F_TNOW] holds the time of the last event processed.
     """
     N = ip[I_N]
@@ -669,7 +630,7 @@ def run_events(pos, vel, tloc, cell, cells, slot, tcol, pcol, ccol, tcell, dcell
                 for cx in range(nc):
                     ct = cx + nc * (top + nc * cz)
                     nct = cells[ct * KC]
-                    kov = cells[cells.shape[0] - cells.shape[0] // (KC + 1) + ct]
+                    kov = cells[overflow_slot(cells, ct)]
                     for s_ in range(nct):
                         if s_ < KC - 1:
                             i = cells[ct * KC + 1 + s_]
@@ -865,7 +826,7 @@ def decode_table(nc):
 @njit(cache=True)
 def fill_cells(cell, cells, slot):
     """Cell records from the cell indices (particles in index order within a cell)."""
-    ov = cells.shape[0] - cells.shape[0] // (KC + 1)
+    ov = overflow_slot(cells, 0)
     cells[:ov] = 0
     cells[ov:] = -1
     for i in range(cell.shape[0]):

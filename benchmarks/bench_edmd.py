@@ -9,7 +9,6 @@ The process is pinned to one CPU and BLAS threads are off, so the number is one 
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import subprocess
@@ -32,16 +31,6 @@ s = System(200, gamma_dot=0.1, e1=0.8, e2=0.99, T_init=1.0, seed=0)
 s.run(n_collisions=2000)
 print(time.perf_counter() - t0)
 """
-
-
-def cpu_model() -> str:
-    try:
-        for line in open("/proc/cpuinfo"):
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 def compile_times() -> dict:
@@ -93,6 +82,7 @@ def main():
     except (AttributeError, OSError):
         pinned = None
     from granshear import theory
+    from granshear.io import cpu_model, git_commit, write_json
     import numba
 
     load0 = os.getloadavg()
@@ -138,12 +128,10 @@ def main():
                      platform=platform.platform(), python=platform.python_version(),
                      numba=numba.__version__, numpy=np.__version__,
                      loadavg_start=load0, loadavg_end=load1),
+        git=git_commit(),
         created_utc=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
         best_cell_side=best["cell_side"], **rows)
-    OUT.parent.mkdir(parents=True, exist_ok=True)
-    tmp = OUT.with_suffix(".json.part")
-    tmp.write_text(json.dumps(info, indent=2) + "\n")
-    tmp.replace(OUT)
+    write_json(OUT, info)
     print(f"load average start {load0[0]:.2f}, end {load1[0]:.2f}; wrote {OUT}")
 
 

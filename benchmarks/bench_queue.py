@@ -25,7 +25,6 @@ benchmarks/out/queue_speed.json.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import sys
@@ -40,22 +39,13 @@ from numba import njit  # noqa: E402
 
 from granshear.edmd import calendar as C  # noqa: E402
 from granshear.edmd import kernels as K  # noqa: E402
+from granshear.io import cpu_model, git_commit, write_json  # noqa: E402
 
 OUT = Path(__file__).resolve().parent / "out" / "queue_speed.json"
 INF = np.inf
 PERIOD_N = 0.3        # entry N: the Lees–Edwards column shift, a periodic global event
 P_PARTNER = 0.3
 P_INF = 1e-3          # popped entry gets key inf (revived when picked as a partner)
-
-
-def cpu_model() -> str:
-    try:
-        for line in open("/proc/cpuinfo"):
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 def streams(N, n, seed):
@@ -270,15 +260,13 @@ def main():
                      platform=platform.platform(), python=platform.python_version(),
                      numba=numba.__version__, numpy=np.__version__,
                      loadavg_start=load0, loadavg_end=load1),
+        git=git_commit(),
         created_utc=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
         pattern=dict(p_partner=P_PARTNER, period_entry_N=PERIOD_N,
                      offsets=f"0.85 Exp(2), 0.15 Exp(12), of which {P_INF} inf",
                      partner="t + u (key - t), u=0 in 3 %; t + Exp(12) if key inf"),
         rows=rows, scan=scan)
-    OUT.parent.mkdir(parents=True, exist_ok=True)
-    tmp = OUT.with_suffix(".json.part")
-    tmp.write_text(json.dumps(info, indent=2) + "\n")
-    tmp.replace(OUT)
+    write_json(OUT, info)
     print(f"load average start {load0[0]:.2f}, end {load1[0]:.2f}; wrote {OUT}")
 
 

@@ -67,16 +67,6 @@ QUICK = dict(
 TARGETS = (0.01, 0.05)
 
 
-def cpu_model() -> str:
-    try:
-        for line in open("/proc/cpuinfo"):
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
-
-
 def branch_roots(p):
     from granshear import theory
     roots = np.asarray(theory.temperatures_at(p["e1"], p["e2"], p["gamma_dot"]), dtype=float)
@@ -212,7 +202,7 @@ def main():
     cfg = QUICK if args.quick else FULL
     tag = "_quick" if args.quick else ""
     from granshear.edmd import run_shear
-    from granshear.io import git_commit, package_versions, write_json
+    from granshear.io import cpu_model, git_commit, package_versions, write_json
 
     c0 = time.process_time()
     run_shear(0.8, 0.8, 0.02, n_particles=250, collisions_per_particle=4, seed=0, log_every=1e9)

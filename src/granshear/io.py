@@ -112,6 +112,18 @@ def package_versions() -> dict:
     return out
 
 
+def cpu_model() -> str:
+    """The CPU's model name (from /proc/cpuinfo; platform's guess elsewhere)."""
+    try:
+        with open("/proc/cpuinfo") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
 def provenance(params: dict | None = None, seed=None) -> dict:
     """A record of how a result was made: parameters, seed, versions, git commit, machine, time."""
     return {
@@ -121,7 +133,7 @@ def provenance(params: dict | None = None, seed=None) -> dict:
         "git": git_commit(),
         "machine": {"host": socket.gethostname(), "platform": platform.platform(),
                     "processor": platform.processor() or platform.machine(),
-                    "cpus": os.cpu_count()},
+                    "cpu": cpu_model(), "cpus": os.cpu_count()},
         "argv": sys.argv,
         "created_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
     }

@@ -60,7 +60,7 @@ A_KXX, A_KYY, A_KZZ, A_KXY, A_CXX, A_CYY, A_CZZ, A_CXY, A_ELOST, A_NCOLL, A_NABO
 N_ACC = 16
 
 # status codes returned by run_events
-ST_TSTOP, ST_MAXCOLL, ST_MAXEVENTS, ST_COLLAPSE = 0, 1, 2, -1
+ST_TSTOP, ST_MAXCOLL, ST_MAXEVENTS, ST_COLLAPSE, ST_COINCIDENT = 0, 1, 2, -1, -2
 KC = 4                # int32 per cell record: count + 3 members (see the module docstring)
 
 COLLAPSE_DT = 1e-10   # two collisions of a particle closer than this (time units d/v_c) ...
@@ -357,7 +357,7 @@ def gather_block(row, xlo, nx, zlo, nz, nc, buf, nb):
     return nb
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, inline="always", _nrt=False)
 def gather_all(cx, cy, cz, nc, j, buf, nb):
     """All neighbour cells of cell (cx, cy, cz) (27, or 30 in a row next to the sheared boundary)
     into buf[nb:]; returns the new end."""
@@ -367,7 +367,7 @@ def gather_all(cx, cy, cz, nc, j, buf, nb):
     return nb
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, inline="always", _nrt=False)
 def gather_new(cx, cy, cz, d, nc, j, buf):
     """Cells that became neighbours when a particle entered cell (cx, cy, cz) moving in direction d
     (not across the y boundary)."""
@@ -495,19 +495,23 @@ def take_hits(i, m, cand, tb, row, tcol, pcol, ccol, count, key, cqi, cqf, ci):
         ccol[i] = count[bk]
 
 
-@njit(cache=True, _nrt=False, error_model="numpy")
+@njit(cache=True, inline="always", _nrt=False, error_model="numpy")
 def scan_list(i, buf, nb, t, delta, pos, cells, slot, tcol, pcol, ccol, count, key, cqi,
               cqf, ci, L, gdL, cand, tb):
     """Predict i against every particle of cells buf[:nb]; update both candidates.
 
     Three passes: the cells' members into cand, all contact times into tb, then the rare hits.
+    Inlined into its callers, as are gather_new and gather_all: numba passes each array argument
+    as ~7 machine words, and the call per crossing cost ~7 % of the event loop (measured,
+    N = 10^4, simultaneous A/B runs on the two cores). The callers therefore compile with
+    error_model="numpy" too (see contact_times), and check their own divisions.
     """
     m = gather_members(buf, nb, cells, slot, cand)
     contact_times(i, m, cand, t, delta, pos, L, gdL, tb, 6)
     take_hits(i, m, cand, tb, 6, tcol, pcol, ccol, count, key, cqi, cqf, ci)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def scan_all(i, t, delta, pos, cell, cells, slot, tcol, pcol, ccol, count, key, cqi,
              cqf, ci, L, gdL, nc, j, buf, cdec, cand, tb):
     """Predict i against all particles of its (sheared) neighbourhood."""
@@ -578,7 +582,7 @@ def le_delta(t, fp):
 
 
 # --------------------------------------------------------------------------- event loop
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, error_model="numpy")
 def run_events(pos, vel, tloc, cell, cells, slot, tcol, pcol, ccol, tcell, dcell, count,
                key, cqi, cqf, ci, lastt, rapid, fp, ip, acc, logbuf, cdec, img, buf, cand, tb,
                stamp, t_stop, max_coll, max_events):
@@ -748,6 +752,11 @@ def run_events(pos, vel, tloc, cell, cells, slot, tcol, pcol, ccol, tcell, dcell
         ry = img[1]
         rz = img[2]
         r = math.sqrt(rx * rx + ry * ry + rz * rz)
+        if not (r > 0.0):
+            # coincident centres (or NaN): no contact normal. This kernel runs with
+            # error_model="numpy" (see scan_list), so a division would not raise: stop here
+            ip[I_BAD] = i
+            return ST_COINCIDENT
         nx_ = rx / r
         ny_ = ry / r
         nz_ = rz / r
@@ -840,7 +849,7 @@ def build_cells(pos, cell, cells, slot, ell, nc):
     fill_cells(cell, cells, slot)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def predict_all(pos, vel, tloc, cell, cells, slot, tcol, pcol, ccol, tcell, dcell, count,
                 key, cqi, cqf, ci, fp, ip, cdec, cand, tb, t):
     """Fresh calendar at time t (all particles at t): crossings, all pair candidates, calendar."""

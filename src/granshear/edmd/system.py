@@ -213,6 +213,11 @@ class System:
                 f"impact speeds below {K.COLLAPSE_VN:g} "
                 f"(t = {self.time:.6g}, {self.n_collisions} collisions); the event rate diverges, "
                 f"the run is stopped (use a larger restitution coefficient)")
+        if st == K.ST_COINCIDENT:
+            i = int(self.ip[K.I_BAD])
+            raise RuntimeError(
+                f"particle {i} and its collision partner have coincident centres "
+                f"(t = {self.time:.6g}, {self.n_collisions} collisions): the state is corrupt")
         return st
 
     def sync(self, t: float | None = None) -> float:

@@ -344,6 +344,20 @@ def test_inelastic_collapse_raises_not_hangs():
                        collisions_per_particle=10**5)
 
 
+def test_coincident_centres_raise_not_nan():
+    """The event loop runs with error_model="numpy" (divisions do not raise), so a collision
+    between particles whose centres coincide (a corrupt state: dynamics cannot produce it)
+    must stop with an error instead of writing NaN velocities."""
+    pos = [[4.25, 5.0, 5.0], [5.75, 5.0, 5.0]]       # head-on, contact predicted at t = 0.5
+    vel = [[0.5, 0.0, 0.0], [-0.5, 0.0, 0.0]]
+    s = System(2, box=12.0, e1=1.0, e2=1.0, positions=pos, velocities=vel)
+    assert s.tcol[0] == 0.5
+    s.R[1, 0] = 4.75                                 # corrupt: both centres at x = 4.5 at t = 0.5
+    with pytest.raises(RuntimeError, match="coincident centres"):
+        s.run(t=1.0)
+    assert np.isfinite(s.R[:, 3:6]).all()
+
+
 def test_run_shear_reproducible_bit_for_bit():
     kw = dict(n_particles=200, collisions_per_particle=30, seed=42)
     a = edmd.run_shear(0.8, 0.99, 0.02, T_init=0.05, **kw).to_dict()

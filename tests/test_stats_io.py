@@ -34,6 +34,53 @@ def test_blocking_recovers_correlated_error():
     assert all(conv for _, conv in est)
 
 
+def test_mean_sem_short_correlated_run_is_honest():
+    """A run only ~20 relaxation times long (AR(1), ρ = 0.99, τ_int = 99.5 samples, n = 2000): blocking
+    finds no plateau. With the relaxation time as the floor (slow observable) the error bar is honest
+    in the median over seeds; without it (20 blocks of 100 samples ~ τ) it is ~0.6 of the truth."""
+    rho, n = 0.99, 2000
+    tau = (1 + rho) / (2 * (1 - rho))
+    true = np.sqrt(2 * tau / n)
+    rng = np.random.default_rng(5)
+    with_floor, without = [], []
+    for _ in range(40):
+        x = _ar1(n, rho, rng)
+        flags = []
+        m, s = stats.mean_sem(x, flags, "T", tau_floor=tau, slow=True)
+        assert m == pytest.approx(np.mean(x))
+        assert flags == ["error_not_converged:T"]
+        with_floor.append(s / true)
+        without.append(stats.mean_sem(x, [], "T")[1] / true)
+    assert 0.8 < np.median(with_floor) < 1.25
+    assert np.median(without) < 0.7
+
+
+def test_mean_sem_few_samples_flagged():
+    flags = []
+    m, s = stats.mean_sem(np.arange(10.0), flags, "eta")
+    assert m == 4.5 and np.isfinite(s) and flags == ["too_few_samples:eta"]
+    flags = []
+    assert np.isnan(stats.mean_sem([1.0, 2.0], flags, "eta")[1]) and flags
+
+
+def test_ratio_sem_is_ratio_of_sums():
+    num = np.array([1.0, 2.0, 3.0] * 20)
+    den = np.array([1.0, 1.0, 2.0] * 20)
+    r, e = stats.ratio_sem(num, den, [], "rate")
+    assert r == pytest.approx(6.0 / 4.0) and e >= 0
+
+
+def test_relaxation_floor_constant_e_and_fold():
+    """τ = 1/(2 s ζ): s = 1/2 at constant e (τ = 1/ζ); at a fold of the S-shape s = 0 -> floor 0.05."""
+    from granshear.sshape import fold_points
+    floor, tau, s = stats.relaxation_floor(0.8, 0.8, 1.3, 0.2, 0.5)
+    assert s == pytest.approx(0.5) and tau == pytest.approx(1 / 0.2) and floor == pytest.approx(10.0)
+    fold = fold_points(0.8, 0.99)[0]
+    floor, tau, s = stats.relaxation_floor(0.8, 0.99, fold.T, 0.2, 0.5)
+    assert s == 0.05 and tau == pytest.approx(1 / (2 * 0.05 * 0.2))
+    assert stats.relaxation_floor(1.0, 1.0, 1.0, 0.0, 0.5)[0] == 0.5     # elastic: no cooling
+
+
 def test_detect_transient_finds_relaxation():
     rng = np.random.default_rng(3)
     t = np.arange(3000)

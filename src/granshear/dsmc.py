@@ -94,7 +94,8 @@ from . import theory as _th
 from .progress import Progress
 from .restitution import StepRestitution, check_positive, e_step
 from .simresult import ShearRunResult
-from .stats import block_average, blocking_sem, drift_z, steady_start
+from .stats import (drift_z, integrated_autocorrelation_time, mean_sem, ratio_sem,
+                    relaxation_floor, steady_start)
 
 STREAMING_MODES = {"lie": 0, "strang": 1, "exact": 2}
 PHI_MAX = math.pi / (3.0 * math.sqrt(2.0))  # close packing; the Boltzmann limit wants φ ≪ 1
@@ -599,64 +600,6 @@ def simulate(e1, e2, gamma_dot, *, n_particles, collisions_per_particle, phi=0.0
 
 
 # ============================================================================ analysis
-def integrated_autocorrelation_time(x, c=5.0) -> tuple[float, bool]:
-    """Integrated autocorrelation time τ_int (in samples) of ``x`` with Sokal's automatic window
-    (the smallest M with M >= c τ_int(M)); returns (τ_int, window_found)."""
-    x = np.asarray(x, dtype=float) - np.mean(x)
-    n = x.size
-    if n < 8 or not np.any(x):
-        return 0.5, False
-    m = 1 << int(math.ceil(math.log2(2 * n)))
-    fx = np.fft.rfft(x, m)
-    acf = np.fft.irfft(fx * np.conj(fx), m)[:n]
-    acf /= acf[0]
-    tau = 2.0 * np.cumsum(acf) - 1.0  # τ(M) = 1 + 2 Σ_{k=1..M} ρ_k, as 2 τ_int
-    tau_int = 0.5 * tau
-    M = np.arange(n)
-    ok = np.nonzero(M >= c * tau_int)[0]
-    if ok.size == 0:
-        return float(max(tau_int[-1], 0.5)), False
-    return float(max(tau_int[ok[0]], 0.5)), True
-
-
-def _mean_err(x, flags, name, tau_floor=0.5, slow=False):
-    """Mean and standard error of a (steady) series.
-
-    Flyvbjerg–Petersen blocking (:func:`granshear.stats.blocking_sem`) when it reaches a plateau.
-    Otherwise (flagged ``error_not_converged``) the larger of it and a block average
-    (:func:`granshear.stats.block_average`) whose blocks are at least 2 ``tau_floor`` samples long
-    (4 to 20 blocks), ``tau_floor`` being the physical relaxation time of T (see
-    :func:`analyse_shear`): blocking without a plateau underestimates the error of short runs
-    (steady part < ~50 relaxation times) by up to ~3x; long blocks do not (but their error
-    estimate is itself uncertain by ~1/√(2(n_blocks−1))). For the ``slow`` observables (T and
-    those that follow it: ΔT, η, P_xy) also σ √(2 τ / n) with τ = max(Sokal's τ_int, tau_floor),
-    which stays conservative when the steady part spans only a few relaxation times (the upper
-    branch of an S-shape); for series dominated by fast noise it overestimates."""
-    x = np.asarray(x, dtype=float)
-    if x.size < 32:
-        flags.append(f"too_few_samples:{name}")
-        return float(np.mean(x)) if x.size else math.nan, math.nan
-    sem, ok = blocking_sem(x)
-    if not ok:
-        nb = int(min(20, max(4, x.size // max(2.0 * tau_floor, 1.0))))
-        sem = max(sem, block_average(x, nb).sem)
-        if slow:
-            tau = max(integrated_autocorrelation_time(x)[0], tau_floor)
-            sem = max(sem, float(np.std(x, ddof=1) * math.sqrt(2.0 * tau / x.size)))
-        flags.append(f"error_not_converged:{name}")
-    return float(np.mean(x)), float(sem)
-
-
-def _ratio_err(num, den, flags, name, tau_floor=0.5):
-    """Ratio of sums Σnum/Σden with the blocking error of the per-interval ratio series."""
-    num = np.asarray(num, dtype=float)
-    den = np.asarray(den, dtype=float)
-    r = float(num.sum() / den.sum()) if den.sum() > 0 else math.nan
-    good = den > 0
-    _, err = _mean_err(num[good] / den[good], flags, name, tau_floor)
-    return r, err
-
-
 def analyse_shear(tr: DSMCTrace, gamma_dot: float) -> dict:
     """Steady-state averages of a shear trace (transient by MSER on T, η and ΔT)."""
     flags: list[str] = []
@@ -671,21 +614,13 @@ def analyse_shear(tr: DSMCTrace, gamma_dot: float) -> dict:
     # small near the folds of an S-shape): a floor for the autocorrelation time in the errors
     zeta_m = float(tr.e_loss[sl].sum() / (1.5 * tr.n_particles * tr.T_dt[sl].sum())) \
         if tr.T_dt[sl].sum() > 0 else math.nan
-    s_slope = 0.5
-    e1, e2 = tr.params["e1"], tr.params["e2"]
-    if not (e1 == e2 == 1.0):
-        try:
-            s_slope = float(_th.dlog_gamma_dot_dlog_T(e1, e2, float(np.mean(T[sl]))))
-        except (ValueError, FloatingPointError):
-            pass
-    s_slope = max(s_slope, 0.05)
     dt_sample = float(np.mean(tr.dt[sl]))
-    tau_relax = 1.0 / (2.0 * s_slope * zeta_m) if zeta_m > 0 else 0.0
-    tau_floor = max(0.5, tau_relax / dt_sample) if dt_sample > 0 else 0.5
+    tau_floor, tau_relax, s_slope = relaxation_floor(tr.params["e1"], tr.params["e2"],
+                                                     float(np.mean(T[sl])), zeta_m, dt_sample)
     res = {}
     for name, x in (("T", T), ("dT", dT), ("eta", eta), ("P_xy", pxy), ("P_yy_minus_P_zz", pyz),
                     ("a2", tr.a2)):
-        res[name], res[name + "_err"] = _mean_err(x[sl], flags, name, tau_floor,
+        res[name], res[name + "_err"] = mean_sem(x[sl], flags, name, tau_floor,
                                                   slow=name in ("T", "dT", "eta", "P_xy"))
     tau_T, _ = integrated_autocorrelation_time(T[sl])
     tau_T = max(tau_T, tau_floor)
@@ -702,11 +637,11 @@ def analyse_shear(tr: DSMCTrace, gamma_dot: float) -> dict:
         if dz > 4.0:
             steady = False
             flags.append(f"drift:T(z={dz:.1f})")
-    res["collision_frequency"], res["collision_frequency_err"] = _ratio_err(
+    res["collision_frequency"], res["collision_frequency_err"] = ratio_sem(
         2.0 * tr.n_coll[sl] / tr.n_particles, tr.dt[sl], flags, "collision_frequency")
-    res["fraction_above"], res["fraction_above_err"] = _ratio_err(
+    res["fraction_above"], res["fraction_above_err"] = ratio_sem(
         tr.n_above[sl], tr.n_coll[sl], flags, "fraction_above", tau_floor)
-    res["zeta"], res["zeta_err"] = _ratio_err(
+    res["zeta"], res["zeta_err"] = ratio_sem(
         tr.e_loss[sl], 1.5 * tr.n_particles * tr.T_dt[sl], flags, "zeta", tau_floor)
     res["i0"] = i0
     res["steady"] = steady and T[sl].size >= 32

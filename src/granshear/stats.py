@@ -8,9 +8,13 @@ the time average over the steady part of the run.
   A run whose optimum lies in the second half of the series never settled and is flagged.
 - :func:`block_average` — mean and standard error from ``n_blocks`` contiguous blocks; with
   :func:`blocking_sem`, the Flyvbjerg–Petersen blocking analysis that checks the blocks are long enough.
+- :func:`mean_sem` / :func:`ratio_sem` — the error bar every engine reports: blocking when it
+  converges, otherwise the larger of it, long blocks and (for observables that follow T) the
+  autocorrelation-time estimate with the physical relaxation time of T as a floor.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -119,3 +123,87 @@ def drift_z(x) -> float:
     sb = block_average(b, 10).sem if b.size >= 10 else np.inf
     s = float(np.hypot(sa, sb))
     return float(abs(a.mean() - b.mean()) / s) if s > 0 else (0.0 if a.mean() == b.mean() else np.inf)
+
+
+def integrated_autocorrelation_time(x, c: float = 5.0) -> tuple[float, bool]:
+    """Integrated autocorrelation time τ_int (in samples) of ``x`` with Sokal's automatic window
+    (the smallest M with M >= c τ_int(M)); returns (τ_int, window_found)."""
+    x = np.asarray(x, dtype=float) - np.mean(x)
+    n = x.size
+    if n < 8 or not np.any(x):
+        return 0.5, False
+    m = 1 << int(math.ceil(math.log2(2 * n)))
+    fx = np.fft.rfft(x, m)
+    acf = np.fft.irfft(fx * np.conj(fx), m)[:n]
+    acf /= acf[0]
+    tau = 2.0 * np.cumsum(acf) - 1.0  # τ(M) = 1 + 2 Σ_{k=1..M} ρ_k, as 2 τ_int
+    tau_int = 0.5 * tau
+    M = np.arange(n)
+    ok = np.nonzero(M >= c * tau_int)[0]
+    if ok.size == 0:
+        return float(max(tau_int[-1], 0.5)), False
+    return float(max(tau_int[ok[0]], 0.5)), True
+
+
+def mean_sem(x, flags: list, name: str, tau_floor: float = 0.5,
+             slow: bool = False) -> tuple[float, float]:
+    """Mean and one standard error of a steady series; the error rule of every engine.
+
+    Flyvbjerg–Petersen blocking (:func:`blocking_sem`) when it reaches a plateau. Otherwise
+    (flagged ``error_not_converged:<name>``) the larger of it and a block average whose blocks are
+    at least 2 ``tau_floor`` samples long (4 to 20 blocks), ``tau_floor`` being the physical
+    relaxation time of T in samples: blocking without a plateau underestimates the error of short
+    runs (steady part < ~50 relaxation times) by up to ~3x; long blocks do not (their estimate is
+    itself uncertain by ~1/√(2(n_blocks−1))). For ``slow`` observables (T and those that follow
+    it: ΔT, η, P_xy) also σ √(2 τ / n) with τ = max(Sokal's τ_int, tau_floor), which stays
+    conservative when the steady part spans only a few relaxation times (near the folds of an
+    S-shape, where the relaxation of T is slowest); for series dominated by fast noise it
+    overestimates. Fewer than 32 samples: flagged ``too_few_samples:<name>``, the error from
+    even blocks (4 samples at least, else NaN).
+    """
+    x = np.asarray(x, dtype=float)
+    if x.size < 32:
+        flags.append(f"too_few_samples:{name}")
+        if x.size >= 4:
+            return float(np.mean(x)), float(block_average(x, min(x.size, 20) // 2 * 2).sem)
+        return (float(np.mean(x)) if x.size else math.nan), math.nan
+    sem, ok = blocking_sem(x)
+    if not ok:
+        nb = int(min(20, max(4, x.size // max(2.0 * tau_floor, 1.0))))
+        sem = max(sem, block_average(x, nb).sem)
+        if slow:
+            tau = max(integrated_autocorrelation_time(x)[0], tau_floor)
+            sem = max(sem, float(np.std(x, ddof=1) * math.sqrt(2.0 * tau / x.size)))
+        flags.append(f"error_not_converged:{name}")
+    return float(np.mean(x)), float(sem)
+
+
+def ratio_sem(num, den, flags: list, name: str, tau_floor: float = 0.5) -> tuple[float, float]:
+    """Ratio of sums Σnum/Σden (e.g. a rate: events over time), with the :func:`mean_sem` error
+    of the per-sample ratio series (samples with den > 0)."""
+    num = np.asarray(num, dtype=float)
+    den = np.asarray(den, dtype=float)
+    r = float(num.sum() / den.sum()) if den.sum() > 0 else math.nan
+    good = den > 0
+    _, err = mean_sem(num[good] / den[good], flags, name, tau_floor)
+    return r, err
+
+
+def relaxation_floor(e1: float, e2: float, T: float, zeta: float, dt_sample: float) -> tuple:
+    """(tau_floor in samples, tau_relax, s) for :func:`mean_sem`: the relaxation time of T at
+    fixed shear rate, τ = 1 / (2 s ζ), with s = d ln γ̇ / d ln T on Grad's curve at this T (1/2
+    for constant e, small near the folds of an S-shape; floored at 0.05) and ζ the measured
+    cooling rate. Elastic or undefined: s = 1/2."""
+    from granshear import theory        # lazy: stats stays importable without the theory
+    s = 0.5
+    if not (e1 == e2 == 1.0) and T > 0:
+        try:
+            s = float(theory.dlog_gamma_dot_dlog_T(e1, e2, float(T)))
+        except (ValueError, FloatingPointError):
+            pass
+    if not s == s:          # NaN
+        s = 0.5
+    s = max(s, 0.05)
+    tau = 1.0 / (2.0 * s * zeta) if zeta > 0 else 0.0
+    floor = max(0.5, tau / dt_sample) if dt_sample > 0 else 0.5
+    return floor, tau, s

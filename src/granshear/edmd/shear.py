@@ -8,8 +8,11 @@ sum m dv_i (x) r_ij / (V dt). So T, dT, P_xy of a sample are not snapshots. At e
 density and mean peculiar velocity profiles along y are histogrammed (snapshots).
 
 Steady part: MSER-5 (:func:`granshear.stats.detect_transient`) on the T, eta and dT series; error
-bars: Flyvbjerg–Petersen blocking (:func:`granshear.stats.blocking_sem`), falling back to the larger
-of it and a 20-block estimate (flagged) when no plateau is found — the same rule as the DSMC engine.
+bars: :func:`granshear.stats.mean_sem`, the rule the DSMC engine uses too — Flyvbjerg–Petersen
+blocking when it reaches a plateau; otherwise (flagged) the larger of it, long blocks and, for T
+and the observables that follow it, σ √(2τ/n) with the relaxation time of T at fixed γ̇,
+1/(2 s ζ), as the floor of τ (slow near the folds of the S-shape, where a fixed 20-block estimate
+was measured to be 3.5-10x too small: bench_trade_md.py).
 """
 from __future__ import annotations
 
@@ -22,7 +25,7 @@ from granshear import theory
 from granshear.progress import Progress
 from granshear.restitution import StepRestitution, check_positive
 from granshear.simresult import ShearRunResult
-from granshear.stats import block_average, blocking_sem, drift_z, steady_start
+from granshear.stats import drift_z, mean_sem, ratio_sem, relaxation_floor, steady_start
 
 from . import kernels as K
 from .system import System, chi_cs, enskog_collision_frequency
@@ -80,31 +83,14 @@ def grad_temperatures(e1, e2, gamma_dot, phi):
 
 
 # ============================================================================ analysis
-def _mean_err(x, flags, name):
-    x = np.asarray(x, dtype=float)
-    if x.size < 32:
-        flags.append(f"too_few_samples:{name}")
-        if x.size >= 4:
-            return float(np.mean(x)), float(block_average(x, min(x.size, 20) // 2 * 2 or 2).sem)
-        return (float(np.mean(x)) if x.size else math.nan), math.nan
-    sem, ok = blocking_sem(x)
-    if not ok:
-        sem = max(sem, block_average(x, 20).sem)
-        flags.append(f"error_not_converged:{name}")
-    return float(np.mean(x)), float(sem)
+def analyse(series: dict, N: int, V: float, gamma_dot: float, flags: list, e1: float = 1.0,
+            e2: float = 1.0) -> dict:
+    """Steady-state averages and error bars from the per-sample series.
 
-
-def _ratio_err(num, den, flags, name):
-    num = np.asarray(num, dtype=float)
-    den = np.asarray(den, dtype=float)
-    r = float(num.sum() / den.sum()) if den.sum() > 0 else math.nan
-    good = den > 0
-    _, err = _mean_err(num[good] / den[good], flags, name)
-    return r, err
-
-
-def analyse(series: dict, N: int, V: float, gamma_dot: float, flags: list) -> dict:
-    """Steady-state averages and error bars from the per-sample series."""
+    Error bars by :func:`granshear.stats.mean_sem`, the rule the DSMC uses too, with the
+    relaxation time of T at this (e1, e2, T) as the floor of the correlation time
+    (:func:`granshear.stats.relaxation_floor`).
+    """
     dt = series["dt"]
     T = series["T"]
     n = N / V
@@ -118,24 +104,34 @@ def analyse(series: dict, N: int, V: float, gamma_dot: float, flags: list) -> di
     names = (("T", T), ("eta", eta), ("dT", dT)) if gamma_dot > 0 else (("T", T),)
     i0, steady = steady_start(names, flags)
     sl = slice(i0, None)
+    el = float(np.sum(series["e_lost"][sl]))
+    tdt = float(np.sum(T[sl] * dt[sl]))
+    zeta_m = el / (1.5 * N * tdt) if tdt > 0 else math.nan
+    tau_floor, tau_relax, s_slope = relaxation_floor(
+        e1, e2, float(np.mean(T[sl])) if T[sl].size else math.nan, zeta_m,
+        float(np.mean(dt[sl])) if dt[sl].size else 0.0)
+    res["tau_relax_T"] = tau_relax
+    res["tau_floor_samples"] = tau_floor
+    slow = ("T", "dT", "eta", "P_xy", "P_xy_kinetic", "P_xy_collisional", "dT_total")
     for name, x in (("T", T), ("dT", dT), ("eta", eta), ("P_xy", pxy),
                     ("P_xy_kinetic", Pk[:, 3]), ("P_xy_collisional", Pc[:, 3]),
                     ("P_yy_minus_P_zz", P[:, 1] - P[:, 2]),
                     ("P_yy_minus_P_zz_kinetic", Pk[:, 1] - Pk[:, 2]),
                     ("dT_total", (P[:, 0] - P[:, 1]) / n)):
-        res[name], res[name + "_err"] = _mean_err(x[sl], flags, name)
+        res[name], res[name + "_err"] = mean_sem(x[sl], flags, name, tau_floor,
+                                                 slow=name in slow)
     if T[sl].size >= 20:
         dz = drift_z(T[sl])
         res["drift_z_T"] = dz
         if dz > 4.0:
             steady = False
             flags.append(f"drift:T(z={dz:.1f})")
-    res["collision_frequency"], res["collision_frequency_err"] = _ratio_err(
+    res["collision_frequency"], res["collision_frequency_err"] = ratio_sem(
         2.0 * series["n_coll"][sl] / N, dt[sl], flags, "collision_frequency")
-    res["fraction_above"], res["fraction_above_err"] = _ratio_err(
-        series["n_above"][sl], series["n_coll"][sl], flags, "fraction_above")
-    res["zeta"], res["zeta_err"] = _ratio_err(
-        series["e_lost"][sl], 1.5 * N * T[sl] * dt[sl], flags, "zeta")
+    res["fraction_above"], res["fraction_above_err"] = ratio_sem(
+        series["n_above"][sl], series["n_coll"][sl], flags, "fraction_above", tau_floor)
+    res["zeta"], res["zeta_err"] = ratio_sem(
+        series["e_lost"][sl], 1.5 * N * T[sl] * dt[sl], flags, "zeta", tau_floor)
     res["Pk_mean"] = Pk[sl].mean(axis=0)
     res["i0"] = i0
     res["steady"] = steady and T[sl].size >= 32
@@ -192,10 +188,10 @@ def homogeneity(counts, vxsum, N, T, flags, zmax=5.0):
         return None, prof
     dm, de, um, ue = [], [], [], []
     for b in range(nb):
-        m, s = _mean_err(dens[:, b], [], "d")
+        m, s = mean_sem(dens[:, b], [], "d")
         dm.append(m)
         de.append(s)
-        m, s = _mean_err(u[:, b], [], "u")
+        m, s = mean_sem(u[:, b], [], "u")
         um.append(m)
         ue.append(s)
     dm, de, um, ue = map(np.asarray, (dm, de, um, ue))
@@ -351,7 +347,7 @@ def run_shear(e1, e2, gamma_dot, *, n_particles, collisions_per_particle, phi=0.
         res.extra = ex
         prog.close(T=res.T)
         return res
-    an = analyse(series, N, V, gamma_dot, flags)
+    an = analyse(series, N, V, gamma_dot, flags, e1=law.e1, e2=law.e2)
     for k in ("T", "T_err", "dT", "dT_err", "eta", "eta_err", "P_xy", "P_xy_err",
               "P_xy_kinetic", "P_xy_collisional", "P_yy_minus_P_zz", "P_yy_minus_P_zz_err",
               "collision_frequency", "collision_frequency_err", "fraction_above",
@@ -369,6 +365,7 @@ def run_shear(e1, e2, gamma_dot, *, n_particles, collisions_per_particle, phi=0.
     chi = chi_cs(phi)
     ex.update(
         i_transient=i0, drift_z_T=an.get("drift_z_T", math.nan), profiles=prof,
+        tau_relax_T=an["tau_relax_T"], tau_floor_samples=an["tau_floor_samples"],
         P_xy_kinetic_err=an["P_xy_kinetic_err"],
         P_xy_collisional_err=an["P_xy_collisional_err"],
         P_yy_minus_P_zz_kinetic=an["P_yy_minus_P_zz_kinetic"],

@@ -112,7 +112,12 @@ def analyse(series: dict, N: int, V: float, gamma_dot: float, flags: list, e1: f
         float(np.mean(dt[sl])) if dt[sl].size else 0.0)
     res["tau_relax_T"] = tau_relax
     res["tau_floor_samples"] = tau_floor
-    slow = ("T", "dT", "eta", "P_xy", "P_xy_kinetic", "P_xy_collisional", "dT_total")
+    # T and the kinetic anisotropy are integrals of the kinetic energy over each sample: smooth,
+    # their variance is the slow relaxation mode. P_xy (and eta) carry the collisional virial's
+    # fast noise: the sigma sqrt(2 tau / n) bound would count it as slow (measured at
+    # gamma_dot* = 0.0138 on the upper branch, 5 seeds: the seed spread of eta was 1/4 of that
+    # bound, while T's spread matched its error bar), so they get long blocks only.
+    slow = ("T", "dT", "dT_total")
     for name, x in (("T", T), ("dT", dT), ("eta", eta), ("P_xy", pxy),
                     ("P_xy_kinetic", Pk[:, 3]), ("P_xy_collisional", Pc[:, 3]),
                     ("P_yy_minus_P_zz", P[:, 1] - P[:, 2]),

@@ -55,6 +55,30 @@ def test_mean_sem_short_correlated_run_is_honest():
     assert np.median(without) < 0.7
 
 
+def test_mean_sem_following_a_slow_variable_is_honest():
+    """x = 2 y + fast noise, y slow (AR(1), ρ = 0.99, n = 2000 ~ 20 τ): regression on y plus the
+    residual's error is honest in the median; long blocks alone underestimate, the σ√(2τ/n)
+    bound (all variance treated as slow) overestimates (measured: 0.99, 0.71, 2.6)."""
+    rho, n = 0.99, 2000
+    tau = (1 + rho) / (2 * (1 - rho))
+    true = np.sqrt(4 * 2 * tau / n + 25 / n)
+    rng = np.random.default_rng(7)
+    follow, blocks, bound = [], [], []
+    for _ in range(40):
+        y = _ar1(n, rho, rng)
+        x = 2 * y + 5 * rng.standard_normal(n)
+        ey = stats.mean_sem(y, [], "T", tau, slow=True)[1]
+        m, e = stats.mean_sem_following(x, y, ey, [], "eta", tau)
+        assert m == pytest.approx(np.mean(x))
+        follow.append(e / true)
+        blocks.append(stats.mean_sem(x, [], "eta", tau)[1] / true)
+        bound.append(stats.mean_sem(x, [], "eta", tau, slow=True)[1] / true)
+    assert 0.8 < np.median(follow) < 1.25
+    assert np.median(blocks) < 0.85 and np.median(bound) > 1.5
+    with pytest.raises(ValueError, match="shape"):
+        stats.mean_sem_following(np.ones(40), np.ones(41), 0.1, [], "eta")
+
+
 def test_mean_sem_few_samples_flagged():
     flags = []
     m, s = stats.mean_sem(np.arange(10.0), flags, "eta")

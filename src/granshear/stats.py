@@ -178,6 +178,31 @@ def mean_sem(x, flags: list, name: str, tau_floor: float = 0.5,
     return float(np.mean(x)), float(sem)
 
 
+def mean_sem_following(x, y, y_err: float, flags: list, name: str,
+                       tau_floor: float = 0.5) -> tuple[float, float]:
+    """Mean and standard error of a series x whose slow fluctuations follow another series y of
+    known error ``y_err`` (e.g. the shear stress, which follows the temperature near the folds of
+    an S-shape, on top of the collisional virial's fast noise).
+
+    x = a + b y + r by least squares over the samples; err² = (b y_err)² + sem(r)², with sem(r)
+    by :func:`mean_sem` (long blocks). Neither alternative is honest for such a series when the
+    run spans only a few relaxation times: long blocks alone miss part of the slow mode, and
+    σ √(2τ/n) counts the fast noise as slow (measured: tests/test_stats_io.py and
+    benchmarks/bench_trade_md.py). Falls back to :func:`mean_sem` when y does not vary or y_err
+    is not finite.
+    """
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    if x.shape != y.shape:
+        raise ValueError(f"mean_sem_following: x and y differ in shape, {x.shape} vs {y.shape}")
+    vy = float(np.var(y)) if y.size else 0.0
+    if x.size < 32 or not vy > 0.0 or not math.isfinite(y_err):
+        return mean_sem(x, flags, name, tau_floor)
+    b = float(np.mean((x - x.mean()) * (y - y.mean())) / vy)
+    _, sr = mean_sem(x - b * y, flags, name, tau_floor)
+    return float(np.mean(x)), float(math.hypot(b * y_err, sr))
+
+
 def ratio_sem(num, den, flags: list, name: str, tau_floor: float = 0.5) -> tuple[float, float]:
     """Ratio of sums Σnum/Σden (e.g. a rate: events over time), with the :func:`mean_sem` error
     of the per-sample ratio series (samples with den > 0)."""

@@ -8,11 +8,14 @@ sum m dv_i (x) r_ij / (V dt). So T, dT, P_xy of a sample are not snapshots. At e
 density and mean peculiar velocity profiles along y are histogrammed (snapshots).
 
 Steady part: MSER-5 (:func:`granshear.stats.detect_transient`) on the T, eta and dT series; error
-bars: :func:`granshear.stats.mean_sem`, the rule the DSMC engine uses too — Flyvbjerg–Petersen
-blocking when it reaches a plateau; otherwise (flagged) the larger of it, long blocks and, for T
-and the observables that follow it, σ √(2τ/n) with the relaxation time of T at fixed γ̇,
-1/(2 s ζ), as the floor of τ (slow near the folds of the S-shape, where a fixed 20-block estimate
-was measured to be 3.5-10x too small: bench_trade_md.py).
+bars: the estimators of :mod:`granshear.stats` that the DSMC engine uses too.
+:func:`granshear.stats.mean_sem` for T and the kinetic anisotropy: Flyvbjerg–Petersen blocking
+when it reaches a plateau; otherwise (flagged) the larger of it, long blocks and σ √(2τ/n) with
+the relaxation time of T at fixed γ̇, 1/(2 s ζ), as the floor of τ (slow near the folds of the
+S-shape, where the former fixed 20-block estimate was measured to be 3.5-10x too small:
+bench_trade_md.py). The stresses (η, P_xy, ...) follow T on the slow time scale under fast virial
+noise: their error is that of their regression on T plus the residual's
+(:func:`granshear.stats.mean_sem_following`).
 """
 from __future__ import annotations
 
@@ -25,7 +28,8 @@ from granshear import theory
 from granshear.progress import Progress
 from granshear.restitution import StepRestitution, check_positive
 from granshear.simresult import ShearRunResult
-from granshear.stats import drift_z, mean_sem, ratio_sem, relaxation_floor, steady_start
+from granshear.stats import (drift_z, mean_sem, mean_sem_following, ratio_sem, relaxation_floor,
+                             steady_start)
 
 from . import kernels as K
 from .system import System, chi_cs, enskog_collision_frequency
@@ -87,9 +91,11 @@ def analyse(series: dict, N: int, V: float, gamma_dot: float, flags: list, e1: f
             e2: float = 1.0) -> dict:
     """Steady-state averages and error bars from the per-sample series.
 
-    Error bars by :func:`granshear.stats.mean_sem`, the rule the DSMC uses too, with the
+    Error bars by the estimators of :mod:`granshear.stats` that the DSMC uses too, with the
     relaxation time of T at this (e1, e2, T) as the floor of the correlation time
-    (:func:`granshear.stats.relaxation_floor`).
+    (:func:`granshear.stats.relaxation_floor`): :func:`~granshear.stats.mean_sem` for T and the
+    kinetic anisotropy, :func:`~granshear.stats.mean_sem_following` (regression on T) for the
+    stresses.
     """
     dt = series["dt"]
     T = series["T"]
@@ -113,18 +119,24 @@ def analyse(series: dict, N: int, V: float, gamma_dot: float, flags: list, e1: f
     res["tau_relax_T"] = tau_relax
     res["tau_floor_samples"] = tau_floor
     # T and the kinetic anisotropy are integrals of the kinetic energy over each sample: smooth,
-    # their variance is the slow relaxation mode. P_xy (and eta) carry the collisional virial's
-    # fast noise: the sigma sqrt(2 tau / n) bound would count it as slow (measured at
-    # gamma_dot* = 0.0138 on the upper branch, 5 seeds: the seed spread of eta was 1/4 of that
-    # bound, while T's spread matched its error bar), so they get long blocks only.
+    # their variance is the slow relaxation mode, so they get the sigma sqrt(2 tau / n) bound.
+    # The stresses carry the collisional virial's fast noise on top of a slow part that follows
+    # T: that bound would count the noise as slow (at gamma_dot* = 0.0138, upper branch, 5 seeds:
+    # eta's seed spread was 1/4 of it) and long blocks alone miss part of the slow mode (seed
+    # spread ~2x the error at gamma_dot* = 0.0142, bench_trade_md.py), so their error is the
+    # regression on T plus the residual's (stats.mean_sem_following).
     slow = ("T", "dT", "dT_total")
-    for name, x in (("T", T), ("dT", dT), ("eta", eta), ("P_xy", pxy),
+    res["T"], res["T_err"] = mean_sem(T[sl], flags, "T", tau_floor, slow=True)
+    for name, x in (("dT", dT), ("eta", eta), ("P_xy", pxy),
                     ("P_xy_kinetic", Pk[:, 3]), ("P_xy_collisional", Pc[:, 3]),
                     ("P_yy_minus_P_zz", P[:, 1] - P[:, 2]),
                     ("P_yy_minus_P_zz_kinetic", Pk[:, 1] - Pk[:, 2]),
                     ("dT_total", (P[:, 0] - P[:, 1]) / n)):
-        res[name], res[name + "_err"] = mean_sem(x[sl], flags, name, tau_floor,
-                                                 slow=name in slow)
+        if name in slow:
+            res[name], res[name + "_err"] = mean_sem(x[sl], flags, name, tau_floor, slow=True)
+        else:
+            res[name], res[name + "_err"] = mean_sem_following(x[sl], T[sl], res["T_err"],
+                                                               flags, name, tau_floor)
     if T[sl].size >= 20:
         dz = drift_z(T[sl])
         res["drift_z_T"] = dz

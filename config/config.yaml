@@ -59,7 +59,10 @@ md:
   fig2:
     engine: edmd
     n_particles: 2000
-    collisions_per_particle: 4000
+    # next to the folds T relaxes slowly (s = dlnγ̇/dlnT -> 0): with honest error bars (relaxation
+    # time as the floor of the correlation time) 4000 collisions/particle gave 2.8 % on T* at
+    # γ̇* = 0.0138 (upper); 12000 brings every point under 2 %
+    collisions_per_particle: 12000
     seeds: [0]
     runtime_min: 60
     mem_mb: 1000

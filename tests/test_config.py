@@ -151,3 +151,20 @@ def test_start_temperature_branches():
     assert gcfg.start_temperature(e1, e2, 0.004, "unique")[0] == pytest.approx(r)
     with pytest.raises(ValueError):
         gcfg.start_temperature(e1, e2, 0.004, "middle")
+
+
+def test_source_digest_changes_with_any_source_file(tmp_path):
+    """The workflow's numba cache directory is named by this digest: an edit of any module (not
+    only of the kernel's own file, which is all numba checks) must give a fresh cache."""
+    (tmp_path / "edmd").mkdir()
+    (tmp_path / "edmd" / "kernels.py").write_text("x = 1\n")
+    (tmp_path / "edmd" / "calendar.py").write_text("y = 2\n")
+    d0 = gcfg.source_digest(tmp_path)
+    assert d0 == gcfg.source_digest(tmp_path) and len(d0) == 12
+    (tmp_path / "edmd" / "calendar.py").write_text("y = 3\n")
+    assert gcfg.source_digest(tmp_path) != d0
+    (tmp_path / "edmd" / "calendar.py").write_text("y = 2\n")
+    assert gcfg.source_digest(tmp_path) == d0
+    (tmp_path / "edmd" / "calendar.py").rename(tmp_path / "edmd" / "queue.py")
+    assert gcfg.source_digest(tmp_path) != d0          # a renamed module counts too
+    assert gcfg.source_digest() != d0                  # the package itself

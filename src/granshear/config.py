@@ -26,6 +26,21 @@ ENGINES = ("edmd", "dsmc")
 MD_FIGURES = ("fig1", "fig2", "compare")  # "compare": every point run by several engines
 
 
+def source_digest(root: Path | None = None, n: int = 12) -> str:
+    """Hex digest of every ``.py`` file under ``root`` (default: this package), paths and contents:
+    names the numba cache directory of a workflow run, so compiled kernels are never reused across
+    source edits (numba's own cache check looks at a kernel's file alone, not at the modules it
+    inlines)."""
+    import hashlib
+    root = Path(__file__).resolve().parent if root is None else Path(root)
+    h = hashlib.sha1()
+    for p in sorted(root.rglob("*.py")):
+        h.update(p.relative_to(root).as_posix().encode())
+        h.update(b"\0")
+        h.update(p.read_bytes())
+    return h.hexdigest()[:n]
+
+
 class ConfigError(ValueError):
     """A config value is outside what the schema allows; the message names key and allowed range."""
 

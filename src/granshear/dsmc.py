@@ -60,7 +60,9 @@ of T, η and ΔT; averages are over the rest. Errors: Flyvbjerg–Petersen block
 the larger of it and block averages (:func:`granshear.stats.block_average`) with blocks longer
 than twice the physical relaxation time of T at fixed γ̇, 1/(2 s ζ) with s = d ln γ̇ / d ln T
 (s = 1/2 at constant e; small near the folds of the S-shape, where T relaxes slowly), and for
-T, ΔT, η, P_xy also σ √(2τ/n). Runs whose steady part spans fewer than 50 integrated
+T and ΔT also σ √(2τ/n) (:func:`granshear.stats.mean_sem`, shared with the EDMD). The stresses
+η, P_xy, P_yy − P_zz follow T slowly under fast noise: their error is that of their regression on
+T plus the residual's (:func:`granshear.stats.mean_sem_following`). Runs whose steady part spans fewer than 50 integrated
 autocorrelation times of T are flagged ``short_run`` (their error bars are too small by up to
 ~2x). Runs flagged ``not_steady`` drifted (MSER optimum in the second half, or a drift z > 4).
 
@@ -94,8 +96,8 @@ from . import theory as _th
 from .progress import Progress
 from .restitution import StepRestitution, check_positive, e_step
 from .simresult import ShearRunResult
-from .stats import (drift_z, integrated_autocorrelation_time, mean_sem, ratio_sem,
-                    relaxation_floor, steady_start)
+from .stats import (drift_z, integrated_autocorrelation_time, mean_sem, mean_sem_following,
+                    ratio_sem, relaxation_floor, steady_start)
 
 STREAMING_MODES = {"lie": 0, "strang": 1, "exact": 2}
 PHI_MAX = math.pi / (3.0 * math.sqrt(2.0))  # close packing; the Boltzmann limit wants φ ≪ 1
@@ -618,10 +620,20 @@ def analyse_shear(tr: DSMCTrace, gamma_dot: float) -> dict:
     tau_floor, tau_relax, s_slope = relaxation_floor(tr.params["e1"], tr.params["e2"],
                                                      float(np.mean(T[sl])), zeta_m, dt_sample)
     res = {}
-    for name, x in (("T", T), ("dT", dT), ("eta", eta), ("P_xy", pxy), ("P_yy_minus_P_zz", pyz),
+    # T and ΔT: σ √(2τ/n) with the relaxation floor when blocking finds no plateau. The stresses
+    # follow T slowly under fast noise, and blocking can settle on a plateau of the fast part
+    # alone: at (0.8, 0.99), γ̇* = 0.0142, upper branch (N = 10^4, 2000 collisions/particle,
+    # 8 seeds) η's seed spread was 3.0x its error bar that way. Their error is the regression on
+    # T plus the residual's (stats.mean_sem_following), as in the EDMD.
+    res["T"], res["T_err"] = mean_sem(T[sl], flags, "T", tau_floor, slow=True)
+    for name, x in (("dT", dT), ("eta", eta), ("P_xy", pxy), ("P_yy_minus_P_zz", pyz),
                     ("a2", tr.a2)):
-        res[name], res[name + "_err"] = mean_sem(x[sl], flags, name, tau_floor,
-                                                  slow=name in ("T", "dT", "eta", "P_xy"))
+        if name in ("eta", "P_xy", "P_yy_minus_P_zz"):
+            res[name], res[name + "_err"] = mean_sem_following(x[sl], T[sl], res["T_err"],
+                                                               flags, name, tau_floor)
+        else:
+            res[name], res[name + "_err"] = mean_sem(x[sl], flags, name, tau_floor,
+                                                      slow=name == "dT")
     tau_T, _ = integrated_autocorrelation_time(T[sl])
     tau_T = max(tau_T, tau_floor)
     coll_per_sample = float(np.mean(tr.n_coll)) / tr.n_particles

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import platform
 import subprocess
 import sys
 import tempfile
@@ -20,7 +19,6 @@ from pathlib import Path
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
-import numpy as np  # noqa: E402
 
 OUT = Path(__file__).resolve().parent / "out" / "edmd_speed.json"
 
@@ -78,12 +76,10 @@ def main():
     args = ap.parse_args()
     try:
         os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[-1]})
-        pinned = sorted(os.sched_getaffinity(0))
     except (AttributeError, OSError):
-        pinned = None
+        pass
     from granshear import theory
-    from granshear.io import cpu_model, git_commit, write_json
-    import numba
+    from granshear.io import timing_record, write_json
 
     load0 = os.getloadavg()
     e1, e2, T = 0.8, 0.99, 1.0
@@ -121,18 +117,10 @@ def main():
     rows["cell_scan"] = scan
     best = max(scan, key=lambda q: q["collisions_per_s"])
     print(f"best cell side: {best['cell_side']:.2f} d ({best['collisions_per_s']:.3e} coll/s)")
-    load1 = os.getloadavg()
-    info = dict(
-        command=" ".join([Path(sys.executable).name] + sys.argv),
-        machine=dict(cpu=cpu_model(), cpus=os.cpu_count(), pinned_to=pinned,
-                     platform=platform.platform(), python=platform.python_version(),
-                     numba=numba.__version__, numpy=np.__version__,
-                     loadavg_start=load0, loadavg_end=load1),
-        git=git_commit(),
-        created_utc=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-        best_cell_side=best["cell_side"], **rows)
+    info = dict(timing_record(load0), best_cell_side=best["cell_side"], **rows)
     write_json(OUT, info)
-    print(f"load average start {load0[0]:.2f}, end {load1[0]:.2f}; wrote {OUT}")
+    print(f"load average start {load0[0]:.2f}, end {info['machine']['loadavg_end'][0]:.2f}; "
+          f"wrote {OUT}")
 
 
 if __name__ == "__main__":

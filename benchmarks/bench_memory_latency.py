@@ -12,16 +12,13 @@ size. Writes benchmarks/out/memory_latency.json.
 from __future__ import annotations
 
 import os
-import platform
-import sys
 import time
 from pathlib import Path
 
-import numba
 import numpy as np
 from numba import njit
 
-from granshear.io import cpu_model, git_commit, write_json
+from granshear.io import timing_record, write_json
 
 OUT = Path(__file__).resolve().parent / "out" / "memory_latency.json"
 SIZES_KB = (16, 32, 128, 256, 512, 1024, 1536, 2048, 3072, 4096, 8192, 32768, 131072)
@@ -45,7 +42,6 @@ def ring(kb: int, seed: int = 0) -> np.ndarray:
 
 
 def main():
-    pinned = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None
     load0 = os.getloadavg()
     chase(ring(16), 10)                          # compile
     rows = []
@@ -62,15 +58,7 @@ def main():
         ns = best / steps * 1e9
         rows.append(dict(kb=kb, ns_per_load=ns))
         print(f"{kb:>9} kB {ns:8.1f}", flush=True)
-    load1 = os.getloadavg()
-    write_json(OUT, dict(
-        command=" ".join([Path(sys.executable).name] + sys.argv),
-        machine=dict(cpu=cpu_model(), cpus=os.cpu_count(), pinned_to=pinned,
-                     platform=platform.platform(), python=platform.python_version(),
-                     numba=numba.__version__, numpy=np.__version__,
-                     loadavg_start=load0, loadavg_end=load1),
-        git=git_commit(), created_utc=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-        rows=rows))
+    write_json(OUT, dict(timing_record(load0), rows=rows))
     print(f"wrote {OUT}")
 
 

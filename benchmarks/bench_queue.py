@@ -26,8 +26,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import platform
-import sys
 import time
 from pathlib import Path
 
@@ -39,7 +37,7 @@ from numba import njit  # noqa: E402
 
 from granshear.edmd import calendar as C  # noqa: E402
 from granshear.edmd import kernels as K  # noqa: E402
-from granshear.io import cpu_model, git_commit, write_json  # noqa: E402
+from granshear.io import timing_record, write_json  # noqa: E402
 
 OUT = Path(__file__).resolve().parent / "out" / "queue_speed.json"
 INF = np.inf
@@ -224,10 +222,8 @@ def main():
     args = ap.parse_args()
     try:
         os.sched_setaffinity(0, {0})
-        pinned = sorted(os.sched_getaffinity(0))
     except (AttributeError, OSError):
-        pinned = None
-    import numba
+        pass
 
     load0 = os.getloadavg()
     n = 200_000 if args.quick else 500_000
@@ -253,21 +249,15 @@ def main():
                 c = r["cal"]
                 print(f"  buckets/entry {bpe:>4} target {tg:>4}: {c['ns_pop']:6.1f} "
                       f"{c['ns_event']:6.1f}", flush=True)
-    load1 = os.getloadavg()
     info = dict(
-        command=" ".join([Path(sys.executable).name] + sys.argv),
-        machine=dict(cpu=cpu_model(), cpus=os.cpu_count(), pinned_to=pinned,
-                     platform=platform.platform(), python=platform.python_version(),
-                     numba=numba.__version__, numpy=np.__version__,
-                     loadavg_start=load0, loadavg_end=load1),
-        git=git_commit(),
-        created_utc=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        timing_record(load0),
         pattern=dict(p_partner=P_PARTNER, period_entry_N=PERIOD_N,
                      offsets=f"0.85 Exp(2), 0.15 Exp(12), of which {P_INF} inf",
                      partner="t + u (key - t), u=0 in 3 %; t + Exp(12) if key inf"),
         rows=rows, scan=scan)
     write_json(OUT, info)
-    print(f"load average start {load0[0]:.2f}, end {load1[0]:.2f}; wrote {OUT}")
+    print(f"load average start {load0[0]:.2f}, end {info['machine']['loadavg_end'][0]:.2f}; "
+          f"wrote {OUT}")
 
 
 if __name__ == "__main__":

@@ -163,3 +163,13 @@ def test_atomic_write_gets_normal_permissions(tmp_path):
     finally:
         os.umask(umask)
     assert (tmp_path / "r.json").stat().st_mode & 0o777 == 0o644
+
+
+def test_timing_record_header():
+    """The header every speed benchmark writes: the pinned CPUs, both load averages, versions."""
+    rec = io.timing_record((1.0, 2.0, 3.0))
+    m = rec["machine"]
+    assert m["loadavg_start"] == (1.0, 2.0, 3.0) and len(m["loadavg_end"]) == 3
+    assert m["pinned_to"] is None or set(m["pinned_to"]) <= set(range(os.cpu_count()))
+    assert m["numpy"] == np.__version__ and m["cpu"] == io.cpu_model()
+    assert set(rec) == {"command", "machine", "git", "created_utc"} and "commit" in rec["git"]

@@ -124,6 +124,26 @@ def cpu_model() -> str:
     return platform.processor() or platform.machine()
 
 
+def timing_record(load_start) -> dict:
+    """The header of a speed benchmark's JSON: command, the machine as the timing saw it (CPU,
+    the CPUs the process is pinned to, load averages at ``load_start = os.getloadavg()`` and now),
+    versions, git commit, time."""
+    try:
+        pinned = sorted(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        pinned = None
+    v = package_versions()
+    return dict(
+        command=" ".join([Path(sys.executable).name] + sys.argv),
+        machine=dict(cpu=cpu_model(), cpus=os.cpu_count(), pinned_to=pinned,
+                     platform=platform.platform(), python=v["python"], numba=v.get("numba"),
+                     numpy=v.get("numpy"), loadavg_start=tuple(load_start),
+                     loadavg_end=os.getloadavg()),
+        git=git_commit(),
+        created_utc=_dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
+    )
+
+
 def provenance(params: dict | None = None, seed=None) -> dict:
     """A record of how a result was made: parameters, seed, versions, git commit, machine, time."""
     return {

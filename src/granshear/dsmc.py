@@ -96,8 +96,8 @@ from . import theory as _th
 from .progress import Progress
 from .restitution import StepRestitution, check_positive, e_step
 from .simresult import ShearRunResult
-from .stats import (drift_z, integrated_autocorrelation_time, mean_sem, mean_sem_following,
-                    ratio_sem, relaxation_floor, steady_start)
+from .stats import (drift_z, integrated_autocorrelation_time, ratio_sem, relaxation_floor,
+                    steady_means, steady_start)
 
 STREAMING_MODES = {"lie": 0, "strang": 1, "exact": 2}
 PHI_MAX = math.pi / (3.0 * math.sqrt(2.0))  # close packing; the Boltzmann limit wants φ ≪ 1
@@ -625,15 +625,10 @@ def analyse_shear(tr: DSMCTrace, gamma_dot: float) -> dict:
     # alone: at (0.8, 0.99), γ̇* = 0.0142, upper branch (N = 10^4, 2000 collisions/particle,
     # 8 seeds) η's seed spread was 3.0x its error bar that way. Their error is the regression on
     # T plus the residual's (stats.mean_sem_following), as in the EDMD.
-    res["T"], res["T_err"] = mean_sem(T[sl], flags, "T", tau_floor, slow=True)
-    for name, x in (("dT", dT), ("eta", eta), ("P_xy", pxy), ("P_yy_minus_P_zz", pyz),
-                    ("a2", tr.a2)):
-        if name in ("eta", "P_xy", "P_yy_minus_P_zz"):
-            res[name], res[name + "_err"] = mean_sem_following(x[sl], T[sl], res["T_err"],
-                                                               flags, name, tau_floor)
-        else:
-            res[name], res[name + "_err"] = mean_sem(x[sl], flags, name, tau_floor,
-                                                      slow=name == "dT")
+    res.update(steady_means(
+        ((name, x[sl]) for name, x in (("dT", dT), ("eta", eta), ("P_xy", pxy),
+                                       ("P_yy_minus_P_zz", pyz), ("a2", tr.a2))),
+        T[sl], flags, tau_floor, slow=("dT",), following=("eta", "P_xy", "P_yy_minus_P_zz")))
     tau_T, _ = integrated_autocorrelation_time(T[sl])
     tau_T = max(tau_T, tau_floor)
     coll_per_sample = float(np.mean(tr.n_coll)) / tr.n_particles

@@ -203,6 +203,25 @@ def mean_sem_following(x, y, y_err: float, flags: list, name: str,
     return float(np.mean(x)), float(math.hypot(b * y_err, sr))
 
 
+def steady_means(named_series, T, flags: list, tau_floor: float, slow=(),
+                 following=()) -> dict:
+    """Means and errors of T and of each ``(name, x)`` of ``named_series`` (steady parts, same
+    samples): ``res[name]``, ``res[name + "_err"]``. T by :func:`mean_sem` with the relaxation
+    bound (slow); a name in ``following`` (a stress, whose slow part follows T) by
+    :func:`mean_sem_following` on T; any other by :func:`mean_sem`, with the bound if in ``slow``.
+    Which observables are which is the engine's choice (what its samples are)."""
+    res = {}
+    res["T"], res["T_err"] = mean_sem(T, flags, "T", tau_floor, slow=True)
+    for name, x in named_series:
+        if name in following:
+            res[name], res[name + "_err"] = mean_sem_following(x, T, res["T_err"], flags, name,
+                                                               tau_floor)
+        else:
+            res[name], res[name + "_err"] = mean_sem(x, flags, name, tau_floor,
+                                                     slow=name in slow)
+    return res
+
+
 def ratio_sem(num, den, flags: list, name: str, tau_floor: float = 0.5) -> tuple[float, float]:
     """Ratio of sums Σnum/Σden (e.g. a rate: events over time), with the :func:`mean_sem` error
     of the per-sample ratio series (samples with den > 0)."""

@@ -28,7 +28,7 @@ from granshear import theory
 from granshear.progress import Progress
 from granshear.restitution import StepRestitution, check_positive
 from granshear.simresult import ShearRunResult
-from granshear.stats import (drift_z, mean_sem, mean_sem_following, ratio_sem, relaxation_floor,
+from granshear.stats import (drift_z, mean_sem, ratio_sem, relaxation_floor, steady_means,
                              steady_start)
 
 from . import kernels as K
@@ -125,18 +125,16 @@ def analyse(series: dict, N: int, V: float, gamma_dot: float, flags: list, e1: f
     # eta's seed spread was 1/4 of it) and long blocks alone miss part of the slow mode (seed
     # spread ~2x the error at gamma_dot* = 0.0142, bench_trade_md.py), so their error is the
     # regression on T plus the residual's (stats.mean_sem_following).
-    slow = ("T", "dT", "dT_total")
-    res["T"], res["T_err"] = mean_sem(T[sl], flags, "T", tau_floor, slow=True)
-    for name, x in (("dT", dT), ("eta", eta), ("P_xy", pxy),
-                    ("P_xy_kinetic", Pk[:, 3]), ("P_xy_collisional", Pc[:, 3]),
-                    ("P_yy_minus_P_zz", P[:, 1] - P[:, 2]),
-                    ("P_yy_minus_P_zz_kinetic", Pk[:, 1] - Pk[:, 2]),
-                    ("dT_total", (P[:, 0] - P[:, 1]) / n)):
-        if name in slow:
-            res[name], res[name + "_err"] = mean_sem(x[sl], flags, name, tau_floor, slow=True)
-        else:
-            res[name], res[name + "_err"] = mean_sem_following(x[sl], T[sl], res["T_err"],
-                                                               flags, name, tau_floor)
+    res.update(steady_means(
+        ((name, x[sl]) for name, x in (
+            ("dT", dT), ("eta", eta), ("P_xy", pxy),
+            ("P_xy_kinetic", Pk[:, 3]), ("P_xy_collisional", Pc[:, 3]),
+            ("P_yy_minus_P_zz", P[:, 1] - P[:, 2]),
+            ("P_yy_minus_P_zz_kinetic", Pk[:, 1] - Pk[:, 2]),
+            ("dT_total", (P[:, 0] - P[:, 1]) / n))),
+        T[sl], flags, tau_floor, slow=("dT", "dT_total"),
+        following=("eta", "P_xy", "P_xy_kinetic", "P_xy_collisional", "P_yy_minus_P_zz",
+                   "P_yy_minus_P_zz_kinetic")))
     if T[sl].size >= 20:
         dz = drift_z(T[sl])
         res["drift_z_T"] = dz

@@ -245,7 +245,7 @@ def relaxation_floor(e1: float, e2: float, T: float, zeta: float, dt_sample: flo
             s = float(theory.dlog_gamma_dot_dlog_T(e1, e2, float(T)))
         except (ValueError, FloatingPointError):
             pass
-    if not s == s:          # NaN
+    if math.isnan(s):
         s = 0.5
     s = max(s, 0.05)
     tau = 1.0 / (2.0 * s * zeta) if zeta > 0 else 0.0

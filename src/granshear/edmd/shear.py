@@ -113,7 +113,7 @@ def analyse(series: dict, N: int, V: float, gamma_dot: float, flags: list, e1: f
     el = float(np.sum(series["e_lost"][sl]))
     tdt = float(np.sum(T[sl] * dt[sl]))
     zeta_m = el / (1.5 * N * tdt) if tdt > 0 else math.nan
-    tau_floor, tau_relax, s_slope = relaxation_floor(
+    tau_floor, tau_relax, _ = relaxation_floor(
         e1, e2, float(np.mean(T[sl])) if T[sl].size else math.nan, zeta_m,
         float(np.mean(dt[sl])) if dt[sl].size else 0.0)
     res["tau_relax_T"] = tau_relax

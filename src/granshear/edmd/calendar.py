@@ -350,9 +350,10 @@ def _slow(e, key, cqi, cqf, ci):
 
 
 # --------------------------------------------------------------------------- public API
-@njit(cache=True, _nrt=False)
-def cq_update(e, key, cqi, cqf, ci):
-    """Restore the queue after key[e] changed (either direction, any value >= now, or +inf)."""
+@njit(cache=True, inline="always", _nrt=False)
+def cq_update_inline(e, key, cqi, cqf, ci):
+    """cq_update, inlined into its caller (for the event loop's once-per-event update: the call
+    passes 4 arrays, ~30 machine words). Only from a kernel compiled with _nrt=False."""
     le = ci[LOC, U(e)]
     if le == TREE:
         nt = cqi[I_NT] - 1
@@ -370,6 +371,12 @@ def cq_update(e, key, cqi, cqf, ci):
         _slow(e, key, cqi, cqf, ci)
     else:
         cqi[I_TOP] = ci[CS, U(nt - 1)]
+
+
+@njit(cache=True, _nrt=False)
+def cq_update(e, key, cqi, cqf, ci):
+    """Restore the queue after key[e] changed (either direction, any value >= now, or +inf)."""
+    cq_update_inline(e, key, cqi, cqf, ci)
 
 
 @njit(cache=True, _nrt=False)

@@ -46,7 +46,7 @@ from numba import njit
 
 from granshear.restitution import e_step
 
-from .calendar import I_TOP as CQ_TOP, cq_build, cq_update
+from .calendar import I_TOP as CQ_TOP, cq_build, cq_update, cq_update_inline
 
 # fp indices
 F_L, F_ELL, F_GD, F_F0, F_E1, F_E2, F_VC, F_GDL, F_TNOW, F_TEPOCH = range(10)
@@ -61,6 +61,8 @@ N_ACC = 16
 
 # status codes returned by run_events
 ST_TSTOP, ST_MAXCOLL, ST_MAXEVENTS, ST_COLLAPSE, ST_COINCIDENT = 0, 1, 2, -1, -2
+OFF_ALL, OFF_FACE, OFF_UNION, N_OFFS = 0, 27, 81, 81 + 27 * 20   # see neighbour_offsets
+NEAR_MIN_NC = 6       # interior fast path only if raw differences within 3 cells are < L/2
 KC = 4                # int32 per cell record: count + 3 members (see the module docstring)
 
 COLLAPSE_DT = 1e-10   # two collisions of a particle closer than this (time units d/v_c) ...
@@ -468,6 +470,65 @@ def contact_times(i, m, cand, t, delta, pos, L, gdL, tb, row):
 
 
 @njit(cache=True, inline="always", _nrt=False)
+def contact_times_near(i, m, cand, t, pos, tb, row):
+    """contact_times for candidates whose raw coordinate differences are already the nearest
+    image (the interior fast path: no Lees–Edwards image, no periodic wrap). The same numbers:
+    there the image corrections of contact_times subtract exact zeros."""
+    dti = t - pos[i, 6]
+    vxi = pos[i, 3]
+    vyi = pos[i, 4]
+    vzi = pos[i, 5]
+    xi = pos[i, 0] + vxi * dti
+    yi = pos[i, 1] + vyi * dti
+    zi = pos[i, 2] + vzi * dti
+    for q in range(m):
+        k = cand[q]
+        dtk = t - pos[k, 6]
+        tb[0, q] = (pos[k, 0] + pos[k, 3] * dtk) - xi
+        tb[1, q] = (pos[k, 1] + pos[k, 4] * dtk) - yi
+        tb[2, q] = (pos[k, 2] + pos[k, 5] * dtk) - zi
+        tb[3, q] = pos[k, 3] - vxi
+        tb[4, q] = pos[k, 4] - vyi
+        tb[5, q] = pos[k, 5] - vzi
+    for q in range(m):
+        dx = tb[0, q]
+        dy = tb[1, q]
+        dz = tb[2, q]
+        dvx = tb[3, q]
+        dvy = tb[4, q]
+        dvz = tb[5, q]
+        b = dx * dvx + dy * dvy + dz * dvz
+        c = dx * dx + dy * dy + dz * dz - 1.0
+        a = dvx * dvx + dvy * dvy + dvz * dvz
+        disc = b * b - a * c
+        r = max(c / (math.sqrt(max(disc, 0.0)) - b), 0.0)
+        tb[row, q] = t + r if ((b < 0.0) & (disc >= 0.0)) else INF
+
+
+@njit(cache=True, inline="always", _nrt=False)
+def gather_members_off(c0, offs, o0, no, cells, slot, cand, m):
+    """gather_members for the cells c0 + offs[o0 : o0 + no] (interior fast path), appended to
+    cand[m:]; returns the new end."""
+    N = cand.shape[0] - 8
+    for q in range(no):
+        cc = c0 + offs[o0 + q]
+        base = cc * KC
+        n = cells[base]
+        cand[m] = cells[base + 1]
+        cand[m + 1] = cells[base + 2]
+        cand[m + 2] = cells[base + 3]
+        if n > KC - 1:
+            k = cells[overflow_slot(cells, cc)]
+            mm = m + KC - 1
+            while k >= 0:
+                cand[mm] = k
+                mm += 1
+                k = slot[N + k]
+        m += n
+    return m
+
+
+@njit(cache=True, inline="always", _nrt=False)
 def take_hits(i, m, cand, tb, row, tcol, pcol, ccol, count, key, cqi, cqf, ci):
     """The rare finite contact times: i's best candidate, and each partner's if earlier than its
     own (the partner's calendar entry is updated at once; i's key is left to the caller)."""
@@ -523,13 +584,33 @@ def scan_all(i, t, delta, pos, cell, cells, slot, tcol, pcol, ccol, count, key, 
 
 @njit(cache=True, _nrt=False, error_model="numpy")
 def scan_two(i, k, t, delta, pos, cell, cells, slot, tcol, pcol, ccol, count, key, cqi,
-             cqf, ci, L, gdL, nc, j, buf, cdec, cand, tb, stamp, ip):
+             cqf, ci, L, gdL, nc, j, buf, cdec, cand, tb, stamp, ip, offs):
     """scan_all(i) then scan_all(k) (same results), for the two partners of a collision: their
     neighbourhoods overlap (the particles touch), so the union of cells is gathered once (cells
     stamped with a per-call tag) and every member's row is read once from memory for both
-    contact times (tb rows 6 and 7)."""
+    contact times (tb rows 6 and 7). Two interior cells take the union from the offs table
+    (see neighbour_offsets) and skip the image corrections."""
     c_i = cell[i]
     c_k = cell[k]
+    xi_ = cdec[c_i, 0]
+    yi_ = cdec[c_i, 1]
+    zi_ = cdec[c_i, 2]
+    rx = cdec[c_k, 0] - xi_
+    ry = cdec[c_k, 1] - yi_
+    rz = cdec[c_k, 2] - zi_
+    top = nc - 2
+    if ((nc >= NEAR_MIN_NC) & (xi_ >= 1) & (xi_ <= top) & (yi_ >= 1) & (yi_ <= top)
+            & (zi_ >= 1) & (zi_ <= top) & (rx + xi_ >= 1) & (rx + xi_ <= top)
+            & (ry + yi_ >= 1) & (ry + yi_ <= top) & (rz + zi_ >= 1) & (rz + zi_ <= top)
+            & (abs(rx) <= 1) & (abs(ry) <= 1) & (abs(rz) <= 1)):
+        m = gather_members_off(c_i, offs, OFF_ALL, 27, cells, slot, cand, 0)
+        ob = OFF_UNION + 20 * ((rx + 1) + 3 * (ry + 1) + 9 * (rz + 1))
+        m = gather_members_off(c_k, offs, ob + 1, offs[ob], cells, slot, cand, m)
+        contact_times_near(i, m, cand, t, pos, tb, 6)
+        contact_times_near(k, m, cand, t, pos, tb, 7)
+        take_hits(i, m, cand, tb, 6, tcol, pcol, ccol, count, key, cqi, cqf, ci)
+        take_hits(k, m, cand, tb, 7, tcol, pcol, ccol, count, key, cqi, cqf, ci)
+        return
     nb = gather_all(cdec[c_i, 0], cdec[c_i, 1], cdec[c_i, 2], nc, j, buf, 0)
     if c_k != c_i:
         tag = (ip[I_TAG] + 1) & 0x7FFFFFFF
@@ -585,7 +666,7 @@ def le_delta(t, fp):
 @njit(cache=True, _nrt=False, error_model="numpy")
 def run_events(pos, vel, tloc, cell, cells, slot, tcol, pcol, ccol, tcell, dcell, count,
                key, cqi, cqf, ci, lastt, rapid, fp, ip, acc, logbuf, cdec, img, buf, cand, tb,
-               stamp, t_stop, max_coll, max_events):
+               stamp, offs, t_stop, max_coll, max_events):
     """Process events in time order until t_stop, max_coll collisions or max_events events.
 
     img (6 doubles), buf (64 ints), cand (N + 8 int32), tb (8 x (N + 8) doubles: staging rows and
@@ -605,6 +686,7 @@ def run_events(pos, vel, tloc, cell, cells, slot, tcol, pcol, ccol, tcell, dcell
     e2 = fp[F_E2]
     vc = fp[F_VC]
     sheared = gd != 0.0
+    near = nc >= NEAR_MIN_NC
     ncoll = 0
     nev = 0
     while True:
@@ -656,81 +738,81 @@ def run_events(pos, vel, tloc, cell, cells, slot, tcol, pcol, ccol, tcell, dcell
             stream(i, t, pos, vel, tloc, gd, acc)
             d = dcell[i]
             c = cell[i]
-            cx = cdec[c, 0]
-            cy = cdec[c, 1]
-            cz = cdec[c, 2]
+            cx = np.int64(cdec[c, 0])
+            cy = np.int64(cdec[c, 1])
+            cz = np.int64(cdec[c, 2])
+            ax = d >> 1                      # axis of the move, and its sign
+            neg = d & 1
+            sg = 1 - 2 * neg
+            ca = cx if ax == 0 else (cy if ax == 1 else cz)
+            nca = ca + sg
             full = False
-            if d == 0:
-                cx += 1
-                if cx == nc:
-                    cx = 0
-                    pos[i, 0] = 0.0
-                else:
-                    pos[i, 0] = cx * ell
+            if (nca >= 0) & (nca < nc):
+                # the common move (no periodic wrap), written without a branch on d: the six
+                # directions are coin flips for the branch predictor
+                pos[i, ax] = (ca + 1 - neg) * ell
+                cx += sg * (ax == 0)
+                cy += sg * (ax == 1)
+                cz += sg * (ax == 2)
+            elif d == 0:
+                cx = 0
+                pos[i, 0] = 0.0
             elif d == 1:
-                pos[i, 0] = cx * ell
-                cx -= 1
-                if cx < 0:
-                    cx = nc - 1
-                    pos[i, 0] = L
+                cx = nc - 1
+                pos[i, 0] = L
             elif d == 4:
-                cz += 1
-                if cz == nc:
-                    cz = 0
-                    pos[i, 2] = 0.0
-                else:
-                    pos[i, 2] = cz * ell
+                cz = 0
+                pos[i, 2] = 0.0
             elif d == 5:
-                pos[i, 2] = cz * ell
-                cz -= 1
-                if cz < 0:
-                    cz = nc - 1
-                    pos[i, 2] = L
-            elif d == 2:
-                cy += 1
-                if cy == nc:               # leaves through y = L, re-enters at y = 0
-                    cy = 0
-                    pos[i, 1] = 0.0
-                    x = pos[i, 0] - le_delta(t, fp)
-                    if x < 0.0:
-                        x += L
-                    if x >= L:
-                        x -= L
-                    pos[i, 0] = x
-                    pos[i, 3] -= gdL
-                    cx = min(max(int(x / ell), 0), nc - 1)
-                    full = True
-                else:
-                    pos[i, 1] = cy * ell
-            else:
-                pos[i, 1] = cy * ell
-                cy -= 1
-                if cy < 0:                 # leaves through y = 0, re-enters at y = L
-                    cy = nc - 1
-                    pos[i, 1] = L
-                    x = pos[i, 0] + le_delta(t, fp)
-                    if x >= L:
-                        x -= L
-                    if x < 0.0:
-                        x += L
-                    pos[i, 0] = x
-                    pos[i, 3] += gdL
-                    cx = min(max(int(x / ell), 0), nc - 1)
-                    full = True
+                cz = nc - 1
+                pos[i, 2] = L
+            elif d == 2:                       # leaves through y = L, re-enters at y = 0
+                cy = 0
+                pos[i, 1] = 0.0
+                x = pos[i, 0] - le_delta(t, fp)
+                if x < 0.0:
+                    x += L
+                if x >= L:
+                    x -= L
+                pos[i, 0] = x
+                pos[i, 3] -= gdL
+                cx = min(max(int(x / ell), 0), nc - 1)
+                full = True
+            else:                              # leaves through y = 0, re-enters at y = L
+                cy = nc - 1
+                pos[i, 1] = L
+                x = pos[i, 0] + le_delta(t, fp)
+                if x >= L:
+                    x -= L
+                if x < 0.0:
+                    x += L
+                pos[i, 0] = x
+                pos[i, 3] += gdL
+                cx = min(max(int(x / ell), 0), nc - 1)
+                full = True
+            cn = cx + nc * (cy + nc * cz)
             cell_remove(i, cell, cells, slot)
-            cell_insert(i, cx + nc * (cy + nc * cz), cell, cells, slot)
+            cell_insert(i, cn, cell, cells, slot)
             tc, dc = crossing_time(i, t, pos, vel, cx, cy, cz, ell)
             tcell[i] = tc
             dcell[i] = dc
-            delta = le_delta(t, fp) if sheared else 0.0
-            if full:
-                nb = gather_all(cx, cy, cz, nc, j, buf, 0)
+            top = nc - 2
+            if (near & (cx >= 1) & (cx <= top) & (cy >= 1) & (cy <= top) & (cz >= 1)
+                    & (cz <= top)):
+                # interior fast path: the new face from the offsets table, no image corrections
+                m = gather_members_off(cn, offs, OFF_FACE + 9 * d, 9, cells, slot, cand, 0)
+                contact_times_near(i, m, cand, t, pos, tb, 6)
+                take_hits(i, m, cand, tb, 6, tcol, pcol, ccol, count, key, cqi, cqf, ci)
             else:
-                nb = gather_new(cx, cy, cz, d, nc, j, buf)
-            scan_list(i, buf, nb, t, delta, pos, cells, slot, tcol, pcol, ccol, count,
-                      key, cqi, cqf, ci, L, gdL, cand, tb)
+                delta = le_delta(t, fp) if sheared else 0.0
+                if full:
+                    nb = gather_all(cx, cy, cz, nc, j, buf, 0)
+                else:
+                    nb = gather_new(cx, cy, cz, d, nc, j, buf)
+                scan_list(i, buf, nb, t, delta, pos, cells, slot, tcol, pcol, ccol, count,
+                          key, cqi, cqf, ci, L, gdL, cand, tb)
             key[i] = min(tcol[i], tcell[i])
-            cq_update(i, key, cqi, cqf, ci)
+            cq_update_inline(i, key, cqi, cqf, ci)
             continue
         # ---------------- collision candidate
         i = e
@@ -818,7 +900,7 @@ def run_events(pos, vel, tloc, cell, cells, slot, tcol, pcol, ccol, tcell, dcell
         tcell[k] = tc
         dcell[k] = dc
         scan_two(i, k, t, delta, pos, cell, cells, slot, tcol, pcol, ccol, count, key,
-                 cqi, cqf, ci, L, gdL, nc, j, buf, cdec, cand, tb, stamp, ip)
+                 cqi, cqf, ci, L, gdL, nc, j, buf, cdec, cand, tb, stamp, ip, offs)
         key[i] = min(tcol[i], tcell[i])
         cq_update(i, key, cqi, cqf, ci)
         key[k] = min(tcol[k], tcell[k])
@@ -830,6 +912,48 @@ def decode_table(nc):
     """cdec[c] = (cx, cy, cz) for the flat cell index c = cx + nc (cy + nc cz)."""
     c = np.arange(nc ** 3, dtype=np.int64)
     return np.ascontiguousarray(np.stack([c % nc, (c // nc) % nc, c // (nc * nc)], axis=1).astype(np.int16))
+
+
+def neighbour_offsets(nc):
+    """Flat-index offsets of the interior fast path (cells at least one cell away from every box
+    face: there no neighbour wraps and none is across the sheared boundary).
+
+    offs[OFF_ALL + q], q < 27: the neighbourhood, in gather_all's order (dy, dx, dz);
+    offs[OFF_FACE + 9 d + q]: the face that became neighbours after a move in direction d, in
+    gather_new's order; offs[OFF_UNION + 20 r]: for a cell at relative position r = (dx + 1) +
+    3 (dy + 1) + 9 (dz + 1) from another, the number of its neighbours that are not the other's,
+    then their offsets (relative to it) in gather_all's order (scan_two's union, without stamps).
+    The same cells in the same order as the general path, so the same candidate order and
+    bit-identical trajectories.
+    """
+    def flat(dx, dy, dz):
+        return dx + nc * (dy + nc * dz)
+    nbh = [(dx, dy, dz) for dy in (-1, 0, 1) for dx in (-1, 0, 1) for dz in (-1, 0, 1)]
+    offs = np.zeros(N_OFFS, np.int64)
+    for q, (dx, dy, dz) in enumerate(nbh):
+        offs[OFF_ALL + q] = flat(dx, dy, dz)
+    faces = (
+        [(1, dy, dz) for dy in (-1, 0, 1) for dz in (-1, 0, 1)],      # +x: (dy, dz)
+        [(-1, dy, dz) for dy in (-1, 0, 1) for dz in (-1, 0, 1)],     # -x
+        [(dx, 1, dz) for dx in (-1, 0, 1) for dz in (-1, 0, 1)],      # +y: (dx, dz)
+        [(dx, -1, dz) for dx in (-1, 0, 1) for dz in (-1, 0, 1)],     # -y
+        [(dx, dy, 1) for dy in (-1, 0, 1) for dx in (-1, 0, 1)],      # +z: (dy, dx)
+        [(dx, dy, -1) for dy in (-1, 0, 1) for dx in (-1, 0, 1)],     # -z
+    )
+    for d, face in enumerate(faces):
+        for q, o in enumerate(face):
+            offs[OFF_FACE + 9 * d + q] = flat(*o)
+    for rz in (-1, 0, 1):
+        for ry in (-1, 0, 1):
+            for rx in (-1, 0, 1):
+                r = (rx + 1) + 3 * (ry + 1) + 9 * (rz + 1)
+                extra = [o for o in nbh
+                         if max(abs(o[0] + rx), abs(o[1] + ry), abs(o[2] + rz)) > 1]
+                b = OFF_UNION + 20 * r
+                offs[b] = len(extra)
+                for q, o in enumerate(extra):
+                    offs[b + 1 + q] = flat(*o)
+    return offs
 
 
 @njit(cache=True)

@@ -173,6 +173,7 @@ class System:
         self._img = np.zeros(6)                  # scratch of run_events (allocates nothing)
         self._buf = np.zeros(64, np.int64)
         self._stamp = np.zeros(nc ** 3, np.int32)
+        self._offs = K.neighbour_offsets(nc)
         self.t_epoch = 0.0          # absolute time at the current epoch start
         self.cells = np.zeros(nc ** 3 * (K.KC + 1), np.int32)
         K.build_cells(self.R, self.cell, self.cells, self.slot, self.ell, nc)
@@ -203,7 +204,7 @@ class System:
                           self.pcol, self.ccol, self.tcell, self.dcell, self.count, self.key,
                           self.cqi, self.cqf, self.ci, self.lastt, self.rapid, self.fp, self.ip,
                           self.acc, self.logbuf, self.cdec, self._img, self._buf, self._cand,
-                          self._tb, self._stamp, float(t_stop), int(max_coll),
+                          self._tb, self._stamp, self._offs, float(t_stop), int(max_coll),
                           int(max_events))
         if st == K.ST_COLLAPSE:
             i = int(self.ip[K.I_BAD])

@@ -69,6 +69,7 @@ COLLAPSE_DT = 1e-10   # two collisions of a particle closer than this (time unit
 COLLAPSE_N = 100      # ... this many times in a row = inelastic collapse
 COLLAPSE_VN = 1e-12   # an impact speed this small counts COLLAPSE_N/5 (P ~ 1e-24/T legitimately)
 INF = np.inf
+U = np.uint64          # index cast: unsigned indices skip numba's negative-index wraparound code
 
 
 # Helpers are compiled with _nrt=False: they never allocate, and without it every call that
@@ -248,27 +249,27 @@ def overflow_slot(cells, c):
 def cell_insert(i, c, cell, cells, slot):
     """Add i to cell c: in the record's next slot, or at the head of the overflow list."""
     b = c * KC
-    n = cells[b]
+    n = cells[U(b)]
     if n < KC - 1:
-        cells[b + 1 + n] = i
-        slot[i] = n
+        cells[U(b + 1 + n)] = i
+        slot[U(i)] = n
     else:
         ov = overflow_slot(cells, c)
         slot[i] = -1
         slot[cell.shape[0] + i] = cells[ov]
         cells[ov] = i
-    cells[b] = n + 1
-    cell[i] = c
+    cells[U(b)] = n + 1
+    cell[U(i)] = c
 
 
 @njit(cache=True, inline="always", _nrt=False)
 def cell_remove(i, cell, cells, slot):
     """Take i out of its cell; a later member (the overflow head, else the last) fills the hole."""
     N = cell.shape[0]
-    c = cell[i]
+    c = cell[U(i)]
     b = c * KC
-    n = cells[b]
-    s = slot[i]
+    n = cells[U(b)]
+    s = slot[U(i)]
     ov = overflow_slot(cells, c)
     if s < 0:                                   # i is in the overflow list: unlink it
         k = cells[ov]
@@ -284,10 +285,10 @@ def cell_remove(i, cell, cells, slot):
         cells[b + 1 + s] = h
         slot[h] = s
     else:
-        k = cells[b + n]
-        cells[b + 1 + s] = k
-        slot[k] = s
-    cells[b] = n - 1
+        k = cells[U(b + n)]
+        cells[U(b + 1 + s)] = k
+        slot[U(k)] = s
+    cells[U(b)] = n - 1
 
 
 @njit(cache=True, inline="always", _nrt=False)
@@ -318,10 +319,10 @@ def crossing_time(i, t, pos, vel, cx, cy, cz, ell):
     d = -1
     for a in range(3):
         ca = cx if a == 0 else (cy if a == 1 else cz)
-        v = pos[i, 3 + a]
+        v = pos[U(i), 3 + a]
         up = v > 0.0
         edge = (ca + 1) * ell if up else ca * ell
-        dt = (edge - pos[i, a]) / v if v != 0.0 else INF
+        dt = (edge - pos[U(i), a]) / v if v != 0.0 else INF
         da = 2 * a if up else 2 * a + 1
         if dt < best:
             d = da
@@ -474,22 +475,22 @@ def contact_times_near(i, m, cand, t, pos, tb, row):
     """contact_times for candidates whose raw coordinate differences are already the nearest
     image (the interior fast path: no Lees–Edwards image, no periodic wrap). The same numbers:
     there the image corrections of contact_times subtract exact zeros."""
-    dti = t - pos[i, 6]
-    vxi = pos[i, 3]
-    vyi = pos[i, 4]
-    vzi = pos[i, 5]
-    xi = pos[i, 0] + vxi * dti
-    yi = pos[i, 1] + vyi * dti
-    zi = pos[i, 2] + vzi * dti
+    dti = t - pos[U(i), 6]
+    vxi = pos[U(i), 3]
+    vyi = pos[U(i), 4]
+    vzi = pos[U(i), 5]
+    xi = pos[U(i), 0] + vxi * dti
+    yi = pos[U(i), 1] + vyi * dti
+    zi = pos[U(i), 2] + vzi * dti
     for q in range(m):
         k = cand[q]
-        dtk = t - pos[k, 6]
-        tb[0, q] = (pos[k, 0] + pos[k, 3] * dtk) - xi
-        tb[1, q] = (pos[k, 1] + pos[k, 4] * dtk) - yi
-        tb[2, q] = (pos[k, 2] + pos[k, 5] * dtk) - zi
-        tb[3, q] = pos[k, 3] - vxi
-        tb[4, q] = pos[k, 4] - vyi
-        tb[5, q] = pos[k, 5] - vzi
+        dtk = t - pos[U(k), 6]
+        tb[0, q] = (pos[U(k), 0] + pos[U(k), 3] * dtk) - xi
+        tb[1, q] = (pos[U(k), 1] + pos[U(k), 4] * dtk) - yi
+        tb[2, q] = (pos[U(k), 2] + pos[U(k), 5] * dtk) - zi
+        tb[3, q] = pos[U(k), 3] - vxi
+        tb[4, q] = pos[U(k), 4] - vyi
+        tb[5, q] = pos[U(k), 5] - vzi
     for q in range(m):
         dx = tb[0, q]
         dy = tb[1, q]
@@ -513,10 +514,10 @@ def gather_members_off(c0, offs, o0, no, cells, slot, cand, m):
     for q in range(no):
         cc = c0 + offs[o0 + q]
         base = cc * KC
-        n = cells[base]
-        cand[m] = cells[base + 1]
-        cand[m + 1] = cells[base + 2]
-        cand[m + 2] = cells[base + 3]
+        n = cells[U(base)]
+        cand[U(m)] = cells[U(base + 1)]
+        cand[U(m + 1)] = cells[U(base + 2)]
+        cand[U(m + 2)] = cells[U(base + 3)]
         if n > KC - 1:
             k = cells[overflow_slot(cells, cc)]
             mm = m + KC - 1
@@ -532,8 +533,8 @@ def gather_members_off(c0, offs, o0, no, cells, slot, cand, m):
 def take_hits(i, m, cand, tb, row, tcol, pcol, ccol, count, key, cqi, cqf, ci):
     """The rare finite contact times: i's best candidate, and each partner's if earlier than its
     own (the partner's calendar entry is updated at once; i's key is left to the caller)."""
-    cnt_i = count[i]
-    best = tcol[i]
+    cnt_i = count[U(i)]
+    best = tcol[U(i)]
     bk = -1
     for q in range(m):
         tk = tb[row, q]
@@ -543,12 +544,12 @@ def take_hits(i, m, cand, tb, row, tcol, pcol, ccol, count, key, cqi, cqf, ci):
                 if tk < best:
                     best = tk
                     bk = k
-                if tk < tcol[k]:
-                    tcol[k] = tk
-                    pcol[k] = i
-                    ccol[k] = cnt_i
-                    if tk < key[k]:
-                        key[k] = tk
+                if tk < tcol[U(k)]:
+                    tcol[U(k)] = tk
+                    pcol[U(k)] = i
+                    ccol[U(k)] = cnt_i
+                    if tk < key[U(k)]:
+                        key[U(k)] = tk
                         cq_update(k, key, cqi, cqf, ci)
     if bk >= 0:
         tcol[i] = best
@@ -636,13 +637,13 @@ def scan_two(i, k, t, delta, pos, cell, cells, slot, tcol, pcol, ccol, count, ke
 @njit(cache=True, inline="always", _nrt=False)
 def stream(i, t, pos, vel, tloc, gd, acc):
     """Move particle i to time t; add its exact kinetic-stress integrals m int V_a V_b dt to acc."""
-    dt = t - pos[i, 6]
+    dt = t - pos[U(i), 6]
     if dt == 0.0:
         return
-    vx = pos[i, 3]
-    vy = pos[i, 4]
-    vz = pos[i, 5]
-    Vx0 = vx - gd * pos[i, 1]        # peculiar V_x at the start; V_x(s) = Vx0 - gd vy s
+    vx = pos[U(i), 3]
+    vy = pos[U(i), 4]
+    vz = pos[U(i), 5]
+    Vx0 = vx - gd * pos[U(i), 1]        # peculiar V_x at the start; V_x(s) = Vx0 - gd vy s
     dt2 = dt * dt
     acc[A_KXX] += Vx0 * Vx0 * dt - gd * Vx0 * vy * dt2 + gd * gd * vy * vy * dt2 * dt / 3.0
     acc[A_KXY] += vy * (Vx0 * dt - 0.5 * gd * vy * dt2)
@@ -650,10 +651,10 @@ def stream(i, t, pos, vel, tloc, gd, acc):
     acc[A_KYY] += vy * vy * dt
     acc[A_KZZ] += vz * vz * dt
     acc[A_KYZ] += vy * vz * dt
-    pos[i, 0] += vx * dt
-    pos[i, 1] += vy * dt
-    pos[i, 2] += vz * dt
-    pos[i, 6] = t
+    pos[U(i), 0] += vx * dt
+    pos[U(i), 1] += vy * dt
+    pos[U(i), 2] += vz * dt
+    pos[U(i), 6] = t
 
 
 @njit(cache=True, inline="always", _nrt=False)
@@ -691,7 +692,7 @@ def run_events(pos, vel, tloc, cell, cells, slot, tcol, pcol, ccol, tcell, dcell
     nev = 0
     while True:
         e = cqi[CQ_TOP]
-        t = key[e]
+        t = key[U(e)]
         if t >= t_stop:
             return ST_TSTOP
         if ncoll >= max_coll:
@@ -731,16 +732,16 @@ def run_events(pos, vel, tloc, cell, cells, slot, tcol, pcol, ccol, tcell, dcell
                             key[i] = tcol[i]
                             cq_update(i, key, cqi, cqf, ci)
             continue
-        if tcell[e] <= tcol[e]:
+        if tcell[U(e)] <= tcol[U(e)]:
             # ---------------- cell crossing (and Lees–Edwards re-imaging at the y edges)
             i = e
             acc[A_NCROSS] += 1.0
             stream(i, t, pos, vel, tloc, gd, acc)
-            d = dcell[i]
-            c = cell[i]
-            cx = np.int64(cdec[c, 0])
-            cy = np.int64(cdec[c, 1])
-            cz = np.int64(cdec[c, 2])
+            d = dcell[U(i)]
+            c = cell[U(i)]
+            cx = np.int64(cdec[U(c), 0])
+            cy = np.int64(cdec[U(c), 1])
+            cz = np.int64(cdec[U(c), 2])
             ax = d >> 1                      # axis of the move, and its sign
             neg = d & 1
             sg = 1 - 2 * neg
@@ -750,7 +751,7 @@ def run_events(pos, vel, tloc, cell, cells, slot, tcol, pcol, ccol, tcell, dcell
             if (nca >= 0) & (nca < nc):
                 # the common move (no periodic wrap), written without a branch on d: the six
                 # directions are coin flips for the branch predictor
-                pos[i, ax] = (ca + 1 - neg) * ell
+                pos[U(i), U(ax)] = (ca + 1 - neg) * ell
                 cx += sg * (ax == 0)
                 cy += sg * (ax == 1)
                 cz += sg * (ax == 2)
@@ -794,8 +795,8 @@ def run_events(pos, vel, tloc, cell, cells, slot, tcol, pcol, ccol, tcell, dcell
             cell_remove(i, cell, cells, slot)
             cell_insert(i, cn, cell, cells, slot)
             tc, dc = crossing_time(i, t, pos, vel, cx, cy, cz, ell)
-            tcell[i] = tc
-            dcell[i] = dc
+            tcell[U(i)] = tc
+            dcell[U(i)] = dc
             top = nc - 2
             if (near & (cx >= 1) & (cx <= top) & (cy >= 1) & (cy <= top) & (cz >= 1)
                     & (cz <= top)):
@@ -811,7 +812,7 @@ def run_events(pos, vel, tloc, cell, cells, slot, tcol, pcol, ccol, tcell, dcell
                     nb = gather_new(cx, cy, cz, d, nc, j, buf)
                 scan_list(i, buf, nb, t, delta, pos, cells, slot, tcol, pcol, ccol, count,
                           key, cqi, cqf, ci, L, gdL, cand, tb)
-            key[i] = min(tcol[i], tcell[i])
+            key[U(i)] = min(tcol[U(i)], tcell[U(i)])
             cq_update_inline(i, key, cqi, cqf, ci)
             continue
         # ---------------- collision candidate

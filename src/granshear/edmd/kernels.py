@@ -128,7 +128,7 @@ def pair_time(i, k, t, delta, pos, vel, tloc, L, gdL):
     return t + dt
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, inline="always", _nrt=False)
 def le_image(i, k, delta, pos, vel, L, gdL, out):
     """r_i - r_k and v_i - v_k (k's nearest Lees–Edwards image) into out[0:3], out[3:6].
 
@@ -575,9 +575,20 @@ def scan_list(i, buf, nb, t, delta, pos, cells, slot, tcol, pcol, ccol, count, k
 
 @njit(cache=True, _nrt=False, error_model="numpy")
 def scan_all(i, t, delta, pos, cell, cells, slot, tcol, pcol, ccol, count, key, cqi,
-             cqf, ci, L, gdL, nc, j, buf, cdec, cand, tb):
-    """Predict i against all particles of its (sheared) neighbourhood."""
-    c = cell[i]
+             cqf, ci, L, gdL, nc, j, buf, cdec, cand, tb, offs):
+    """Predict i against all particles of its (sheared) neighbourhood (an interior cell: from
+    the offsets table, without image corrections, see neighbour_offsets)."""
+    c = cell[U(i)]
+    cx = cdec[U(c), 0]
+    cy = cdec[U(c), 1]
+    cz = cdec[U(c), 2]
+    top = nc - 2
+    if ((nc >= NEAR_MIN_NC) & (cx >= 1) & (cx <= top) & (cy >= 1) & (cy <= top) & (cz >= 1)
+            & (cz <= top)):
+        m = gather_members_off(c, offs, OFF_ALL, 27, cells, slot, cand, 0)
+        contact_times_near(i, m, cand, t, pos, tb, 6)
+        take_hits(i, m, cand, tb, 6, tcol, pcol, ccol, count, key, cqi, cqf, ci)
+        return
     nb = gather_all(cdec[c, 0], cdec[c, 1], cdec[c, 2], nc, j, buf, 0)
     scan_list(i, buf, nb, t, delta, pos, cells, slot, tcol, pcol, ccol, count, key,
               cqi, cqf, ci, L, gdL, cand, tb)
@@ -817,15 +828,15 @@ def run_events(pos, vel, tloc, cell, cells, slot, tcol, pcol, ccol, tcell, dcell
             continue
         # ---------------- collision candidate
         i = e
-        k = np.int64(pcol[i])
+        k = np.int64(pcol[U(i)])
         delta = le_delta(t, fp) if sheared else 0.0
-        if count[k] != ccol[i]:
+        if count[U(k)] != ccol[U(i)]:
             # stale: the partner collided since; predict i afresh
             acc[A_NINVALID] += 1.0
-            tcol[i] = INF
+            tcol[U(i)] = INF
             scan_all(i, t, delta, pos, cell, cells, slot, tcol, pcol, ccol, count, key,
-                     cqi, cqf, ci, L, gdL, nc, j, buf, cdec, cand, tb)
-            key[i] = min(tcol[i], tcell[i])
+                     cqi, cqf, ci, L, gdL, nc, j, buf, cdec, cand, tb, offs)
+            key[U(i)] = min(tcol[U(i)], tcell[U(i)])
             cq_update(i, key, cqi, cqf, ci)
             continue
         stream(i, t, pos, vel, tloc, gd, acc)
@@ -848,12 +859,12 @@ def run_events(pos, vel, tloc, cell, cells, slot, tcol, pcol, ccol, tcell, dcell
             imp = -vn
             ee = e_step(imp, e1, e2, vc)
             J = -0.5 * (1.0 + ee) * vn
-            pos[i, 3] += J * nx_
-            pos[i, 4] += J * ny_
-            pos[i, 5] += J * nz_
-            pos[k, 3] -= J * nx_
-            pos[k, 4] -= J * ny_
-            pos[k, 5] -= J * nz_
+            pos[U(i), 3] += J * nx_
+            pos[U(i), 4] += J * ny_
+            pos[U(i), 5] += J * nz_
+            pos[U(k), 3] -= J * nx_
+            pos[U(k), 4] -= J * ny_
+            pos[U(k), 5] -= J * nz_
             # virial: m dv_i (x) r_ik, dv_i = J k_hat
             acc[A_CXX] += J * nx_ * rx
             acc[A_CYY] += J * ny_ * ry
@@ -872,39 +883,39 @@ def run_events(pos, vel, tloc, cell, cells, slot, tcol, pcol, ccol, tcell, dcell
                 logbuf[nl, 2] = k
                 logbuf[nl, 3] = imp
                 ip[I_NLOG] = nl + 1
-            count[i] += 1
-            count[k] += 1
+            count[U(i)] += 1
+            count[U(k)] += 1
             collapse = False
             for q in (i, k):
                 if imp < COLLAPSE_VN:          # round-off-level impacts: the pair is sticking
-                    rapid[q] += COLLAPSE_N // 5
-                elif t - lastt[q] < COLLAPSE_DT:
-                    rapid[q] += 1
+                    rapid[U(q)] += COLLAPSE_N // 5
+                elif t - lastt[U(q)] < COLLAPSE_DT:
+                    rapid[U(q)] += 1
                 else:
-                    rapid[q] = 0
-                if rapid[q] > COLLAPSE_N:
+                    rapid[U(q)] = 0
+                if rapid[U(q)] > COLLAPSE_N:
                     collapse = True
-                lastt[q] = t
+                lastt[U(q)] = t
             if collapse:
                 ip[I_BAD] = i
                 return ST_COLLAPSE
         else:
             ip[I_BAD] += 0   # grazing/round-off: nothing to do, just re-predict both
-        tcol[i] = INF
-        tcol[k] = INF
+        tcol[U(i)] = INF
+        tcol[U(k)] = INF
         c = cell[i]
-        tc, dc = crossing_time(i, t, pos, vel, cdec[c, 0], cdec[c, 1], cdec[c, 2], ell)
-        tcell[i] = tc
-        dcell[i] = dc
+        tc, dc = crossing_time(i, t, pos, vel, cdec[U(c), 0], cdec[U(c), 1], cdec[U(c), 2], ell)
+        tcell[U(i)] = tc
+        dcell[U(i)] = dc
         c = cell[k]
-        tc, dc = crossing_time(k, t, pos, vel, cdec[c, 0], cdec[c, 1], cdec[c, 2], ell)
-        tcell[k] = tc
-        dcell[k] = dc
+        tc, dc = crossing_time(k, t, pos, vel, cdec[U(c), 0], cdec[U(c), 1], cdec[U(c), 2], ell)
+        tcell[U(k)] = tc
+        dcell[U(k)] = dc
         scan_two(i, k, t, delta, pos, cell, cells, slot, tcol, pcol, ccol, count, key,
                  cqi, cqf, ci, L, gdL, nc, j, buf, cdec, cand, tb, stamp, ip, offs)
-        key[i] = min(tcol[i], tcell[i])
+        key[U(i)] = min(tcol[U(i)], tcell[U(i)])
         cq_update(i, key, cqi, cqf, ci)
-        key[k] = min(tcol[k], tcell[k])
+        key[U(k)] = min(tcol[U(k)], tcell[U(k)])
         cq_update(k, key, cqi, cqf, ci)
 
 
@@ -976,7 +987,7 @@ def build_cells(pos, cell, cells, slot, ell, nc):
 
 @njit(cache=True, error_model="numpy")
 def predict_all(pos, vel, tloc, cell, cells, slot, tcol, pcol, ccol, tcell, dcell, count,
-                key, cqi, cqf, ci, fp, ip, cdec, cand, tb, t):
+                key, cqi, cqf, ci, fp, ip, cdec, cand, tb, offs, t):
     """Fresh calendar at time t (all particles at t): crossings, all pair candidates, calendar."""
     N = ip[I_N]
     nc = ip[I_NC]
@@ -1001,7 +1012,7 @@ def predict_all(pos, vel, tloc, cell, cells, slot, tcol, pcol, ccol, tcell, dcel
     cq_build(key, cqi, cqf, ci, 0.0)
     for i in range(N):
         scan_all(i, t, delta, pos, cell, cells, slot, tcol, pcol, ccol, count, key,
-                 cqi, cqf, ci, L, fp[F_GDL], nc, j, buf, cdec, cand, tb)
+                 cqi, cqf, ci, L, fp[F_GDL], nc, j, buf, cdec, cand, tb, offs)
     for i in range(N):
         key[i] = min(tcol[i], tcell[i])
     cq_build(key, cqi, cqf, ci, 0.0)

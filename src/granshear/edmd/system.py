@@ -195,7 +195,7 @@ class System:
         K.predict_all(self.R, self.R, self.R, self.cell, self.cells, self.slot,
                       self.tcol, self.pcol, self.ccol, self.tcell, self.dcell, self.count,
                       self.key, self.cqi, self.cqf, self.ci, self.fp, self.ip, self.cdec,
-                      self._cand, self._tb, 0.0)
+                      self._cand, self._tb, self._offs, 0.0)
 
     # ------------------------------------------------------------------ driving
     def advance(self, t_stop: float, max_coll: int, max_events: int = 2 ** 62) -> int:

@@ -507,6 +507,50 @@ def contact_times_near(i, m, cand, t, pos, tb, row):
 
 
 @njit(cache=True, inline="always", _nrt=False)
+def _times_from_staged(i, m, t, pos, tb, row):
+    """tb[row, q] = contact time of i and the candidate staged in tb[0:6, q] (absolute position
+    at t, velocity), raw differences (interior: see contact_times_near)."""
+    dti = t - pos[U(i), 6]
+    vxi = pos[U(i), 3]
+    vyi = pos[U(i), 4]
+    vzi = pos[U(i), 5]
+    xi = pos[U(i), 0] + vxi * dti
+    yi = pos[U(i), 1] + vyi * dti
+    zi = pos[U(i), 2] + vzi * dti
+    for q in range(m):
+        dx = tb[0, q] - xi
+        dy = tb[1, q] - yi
+        dz = tb[2, q] - zi
+        dvx = tb[3, q] - vxi
+        dvy = tb[4, q] - vyi
+        dvz = tb[5, q] - vzi
+        b = dx * dvx + dy * dvy + dz * dvz
+        c = dx * dx + dy * dy + dz * dz - 1.0
+        a = dvx * dvx + dvy * dvy + dvz * dvz
+        disc = b * b - a * c
+        r = max(c / (math.sqrt(max(disc, 0.0)) - b), 0.0)
+        tb[row, q] = t + r if ((b < 0.0) & (disc >= 0.0)) else INF
+
+
+@njit(cache=True, inline="always", _nrt=False)
+def contact_times_near2(i, k, m, cand, t, pos, tb):
+    """contact_times_near for two particles (a collision's partners) at once: each candidate's
+    row is staged once (its position at t and velocity: the same roundings as the one-particle
+    form), then i's times go to tb[6], k's to tb[7]."""
+    for q in range(m):
+        c = cand[q]
+        dtc = t - pos[U(c), 6]
+        tb[0, q] = pos[U(c), 0] + pos[U(c), 3] * dtc
+        tb[1, q] = pos[U(c), 1] + pos[U(c), 4] * dtc
+        tb[2, q] = pos[U(c), 2] + pos[U(c), 5] * dtc
+        tb[3, q] = pos[U(c), 3]
+        tb[4, q] = pos[U(c), 4]
+        tb[5, q] = pos[U(c), 5]
+    _times_from_staged(i, m, t, pos, tb, 6)
+    _times_from_staged(k, m, t, pos, tb, 7)
+
+
+@njit(cache=True, inline="always", _nrt=False)
 def gather_members_off(c0, offs, o0, no, cells, slot, cand, m):
     """gather_members for the cells c0 + offs[o0 : o0 + no] (interior fast path), appended to
     cand[m:]; returns the new end."""
@@ -618,8 +662,7 @@ def scan_two(i, k, t, delta, pos, cell, cells, slot, tcol, pcol, ccol, count, ke
         m = gather_members_off(c_i, offs, OFF_ALL, 27, cells, slot, cand, 0)
         ob = OFF_UNION + 20 * ((rx + 1) + 3 * (ry + 1) + 9 * (rz + 1))
         m = gather_members_off(c_k, offs, ob + 1, offs[ob], cells, slot, cand, m)
-        contact_times_near(i, m, cand, t, pos, tb, 6)
-        contact_times_near(k, m, cand, t, pos, tb, 7)
+        contact_times_near2(i, k, m, cand, t, pos, tb)
         take_hits(i, m, cand, tb, 6, tcol, pcol, ccol, count, key, cqi, cqf, ci)
         take_hits(k, m, cand, tb, 7, tcol, pcol, ccol, count, key, cqi, cqf, ci)
         return

@@ -316,14 +316,18 @@ def _slow(e, key, cqi, cqf, ci):
         if cur < nb:
             # load the next bucket into the current set
             cqi[I_CUR] = cur
+            # two passes: walk the list copying ids and keys (the walk is a chain of dependent
+            # loads; the key loads overlap it), then sort the copies in place (keys in L1)
             g = ci[NX, U(M + cur)]
             ci[NX, U(M + cur)] = nil
             while g != nil:
-                f = ci[NX, U(g)]
-                _cs_insert(g, key[g], nt, cqf, ci)
+                ci[CS, U(nt)] = g
+                cqf[CK + nt] = key[U(g)]
                 ci[LOC, U(g)] = TREE
                 nt += 1
-                g = f
+                g = ci[NX, U(g)]
+            for p in range(1, nt):
+                _cs_insert(ci[CS, U(p)], cqf[CK + p], p, cqf, ci)
             cqi[I_NT] = nt
             cqi[I_NIN] += nt
             cqi[I_TOP] = ci[CS, U(nt - 1)]

@@ -1177,3 +1177,17 @@ def y_profile(pos, vel, gd, L, nbins, counts, vxsum):
             b = nbins - 1
         counts[b] += 1.0
         vxsum[b] += vel[i, 0] - gd * y
+
+
+@njit(cache=True, _nrt=False)
+def peculiar_temperature(pos, gd, L):
+    """T = sum m V^2 / (3 N) with V = v - gd y e_x, y folded into [0, L) (all particles at the same
+    time). One pass, no copies: System.chunk_dt needs T once per chunk, and the numpy form
+    (System.temperature) cost ~0.35 ms at N = 10^4, 3 % of a chunk."""
+    s = 0.0
+    for i in range(pos.shape[0]):
+        y = pos[i, 1]
+        y -= L * math.floor(y / L)
+        vx = pos[i, 3] - gd * y
+        s += vx * vx + pos[i, 4] * pos[i, 4] + pos[i, 5] * pos[i, 5]
+    return s / (3.0 * pos.shape[0])

@@ -258,7 +258,7 @@ class System:
         box-crossing times: every chunk ends with a sync that rebases the clock, so even a cold,
         nearly collisionless sheared gas (1/ν → ∞) never runs one epoch whose clock grows with the
         strain (which costs the positions their precision)."""
-        T = max(self.temperature(), 1e-300)
+        T = max(K.peculiar_temperature(self.R, self.gamma_dot, self.L), 1e-300)
         dt = 1.0 / enskog_collision_frequency(T, self.phi)
         v = math.sqrt(T) + abs(self.gamma_dot) * self.L
         return min(dt, 10.0 * self.L / v)

@@ -6,8 +6,10 @@ tested from Python. Units m = d = v_c = 1 (see :mod:`granshear`).
 State layout (arrays owned by :class:`granshear.edmd.system.System`)
 --------------------------------------------------------------------
 pos[N,8]            one cache line per particle: x, y, z (at the particle's own time), lab-frame
-                    vx, vy, vz, own time t, pad. (The ``vel`` and ``tloc`` arguments of the
-                    kernels are the same array, kept in the signatures for readability.)
+                    vx, vy, vz, own time t, and the cell coordinates plus the direction of the
+                    next crossing packed into one exact integer (pad_set / pad_cell). (The
+                    ``vel`` and ``tloc`` arguments of the kernels are the same array, kept in the
+                    signatures for readability.)
 cell[N]             flat cell index c = cx + nc*(cy + nc*cz)
 cells, slot         cell contents as records of KC = 4 int32 (16 bytes, four cells per cache line):
                     cells[c*KC] = n, the number of particles in cell c, cells[c*KC + 1 :
@@ -21,7 +23,8 @@ cells, slot         cell contents as records of KC = 4 int32 (16 bytes, four cel
                     of a scan)
 tcol, pcol, ccol    each particle's best collision candidate: time, partner, partner's collision
                     counter when it was predicted (the candidate is stale if count[partner] moved)
-tcell, dcell        next cell-crossing time and direction (0:+x 1:-x 2:+y 3:-y 4:+z 5:-z)
+tcell               next cell-crossing time (its direction, 0:+x 1:-x 2:+y 3:-y 4:+z 5:-z, is
+                    packed in pos[:, 7])
 count[N]            collisions suffered by each particle (invalidation counters)
 key, cqi, cqf, ci   the event calendar: key[e] (N+1 entries) = min(tcol[e], tcell[e]) for particle
                     e, entry N the global Lees–Edwards column-shift event; cqi, cqf, ci a Paul
@@ -63,6 +66,7 @@ N_ACC = 16
 ST_TSTOP, ST_MAXCOLL, ST_MAXEVENTS, ST_COLLAPSE, ST_COINCIDENT = 0, 1, 2, -1, -2
 OFF_ALL, OFF_FACE, OFF_UNION, N_OFFS = 0, 27, 81, 81 + 27 * 20   # see neighbour_offsets
 NEAR_MIN_NC = 6       # interior fast path only if raw differences within 3 cells are < L/2
+PADB = 1024           # cells per side must stay below this (pad_set packs 3 coordinates in 10 bits)
 KC = 4                # int32 per cell record: count + 3 members (see the module docstring)
 
 COLLAPSE_DT = 1e-10   # two collisions of a particle closer than this (time units d/v_c) ...
@@ -237,6 +241,22 @@ def cell_of(x, y, z, ell, nc):
     cy = min(max(cy, 0), nc - 1)
     cz = min(max(cz, 0), nc - 1)
     return cx + nc * (cy + nc * cz)
+
+
+@njit(cache=True, inline="always", _nrt=False)
+def pad_cell(i, pos):
+    """(cx, cy, cz, d) of particle i from its state row's last slot (see pad_set)."""
+    p = np.int64(pos[U(i), 7])
+    return p & (PADB - 1), (p >> 10) & (PADB - 1), (p >> 20) & (PADB - 1), (p >> 30) - 1
+
+
+@njit(cache=True, inline="always", _nrt=False)
+def pad_set(i, cx, cy, cz, d, pos):
+    """Store i's cell coordinates and next crossing direction d (-1: none) in pos[i, 7], an exact
+    integer in a double: the row is loaded at every event anyway, so the crossing needs no
+    dependent load of a cell table (the coordinates' table was 100 kB of the ~2 MB L2 at
+    N = 10^4)."""
+    pos[U(i), 7] = float(cx + PADB * (cy + PADB * (cz + PADB * (d + 1))))
 
 
 @njit(cache=True, inline="always", _nrt=False)
@@ -619,13 +639,11 @@ def scan_list(i, buf, nb, t, delta, pos, cells, slot, tcol, pcol, ccol, count, k
 
 @njit(cache=True, _nrt=False, error_model="numpy")
 def scan_all(i, t, delta, pos, cell, cells, slot, tcol, pcol, ccol, count, key, cqi,
-             cqf, ci, L, gdL, nc, j, buf, cdec, cand, tb, offs):
+             cqf, ci, L, gdL, nc, j, buf, cand, tb, offs):
     """Predict i against all particles of its (sheared) neighbourhood (an interior cell: from
     the offsets table, without image corrections, see neighbour_offsets)."""
-    c = cell[U(i)]
-    cx = cdec[U(c), 0]
-    cy = cdec[U(c), 1]
-    cz = cdec[U(c), 2]
+    cx, cy, cz, _ = pad_cell(i, pos)
+    c = cx + nc * (cy + nc * cz)
     top = nc - 2
     if ((nc >= NEAR_MIN_NC) & (cx >= 1) & (cx <= top) & (cy >= 1) & (cy <= top) & (cz >= 1)
             & (cz <= top)):
@@ -633,27 +651,26 @@ def scan_all(i, t, delta, pos, cell, cells, slot, tcol, pcol, ccol, count, key, 
         contact_times_near(i, m, cand, t, pos, tb, 6)
         take_hits(i, m, cand, tb, 6, tcol, pcol, ccol, count, key, cqi, cqf, ci)
         return
-    nb = gather_all(cdec[c, 0], cdec[c, 1], cdec[c, 2], nc, j, buf, 0)
+    nb = gather_all(cx, cy, cz, nc, j, buf, 0)
     scan_list(i, buf, nb, t, delta, pos, cells, slot, tcol, pcol, ccol, count, key,
               cqi, cqf, ci, L, gdL, cand, tb)
 
 
 @njit(cache=True, _nrt=False, error_model="numpy")
 def scan_two(i, k, t, delta, pos, cell, cells, slot, tcol, pcol, ccol, count, key, cqi,
-             cqf, ci, L, gdL, nc, j, buf, cdec, cand, tb, stamp, ip, offs):
+             cqf, ci, L, gdL, nc, j, buf, cand, tb, stamp, ip, offs):
     """scan_all(i) then scan_all(k) (same results), for the two partners of a collision: their
     neighbourhoods overlap (the particles touch), so the union of cells is gathered once (cells
     stamped with a per-call tag) and every member's row is read once from memory for both
     contact times (tb rows 6 and 7). Two interior cells take the union from the offs table
     (see neighbour_offsets) and skip the image corrections."""
-    c_i = cell[i]
-    c_k = cell[k]
-    xi_ = cdec[c_i, 0]
-    yi_ = cdec[c_i, 1]
-    zi_ = cdec[c_i, 2]
-    rx = cdec[c_k, 0] - xi_
-    ry = cdec[c_k, 1] - yi_
-    rz = cdec[c_k, 2] - zi_
+    xi_, yi_, zi_, _ = pad_cell(i, pos)
+    xk_, yk_, zk_, _ = pad_cell(k, pos)
+    c_i = xi_ + nc * (yi_ + nc * zi_)
+    c_k = xk_ + nc * (yk_ + nc * zk_)
+    rx = xk_ - xi_
+    ry = yk_ - yi_
+    rz = zk_ - zi_
     top = nc - 2
     if ((nc >= NEAR_MIN_NC) & (xi_ >= 1) & (xi_ <= top) & (yi_ >= 1) & (yi_ <= top)
             & (zi_ >= 1) & (zi_ <= top) & (rx + xi_ >= 1) & (rx + xi_ <= top)
@@ -666,13 +683,13 @@ def scan_two(i, k, t, delta, pos, cell, cells, slot, tcol, pcol, ccol, count, ke
         take_hits(i, m, cand, tb, 6, tcol, pcol, ccol, count, key, cqi, cqf, ci)
         take_hits(k, m, cand, tb, 7, tcol, pcol, ccol, count, key, cqi, cqf, ci)
         return
-    nb = gather_all(cdec[c_i, 0], cdec[c_i, 1], cdec[c_i, 2], nc, j, buf, 0)
+    nb = gather_all(xi_, yi_, zi_, nc, j, buf, 0)
     if c_k != c_i:
         tag = (ip[I_TAG] + 1) & 0x7FFFFFFF
         ip[I_TAG] = tag
         for q in range(nb):
             stamp[buf[q]] = tag
-        nb2 = gather_all(cdec[c_k, 0], cdec[c_k, 1], cdec[c_k, 2], nc, j, buf, nb)
+        nb2 = gather_all(xk_, yk_, zk_, nc, j, buf, nb)
         n = nb
         for q in range(nb, nb2):
             c = buf[q]
@@ -719,8 +736,8 @@ def le_delta(t, fp):
 
 # --------------------------------------------------------------------------- event loop
 @njit(cache=True, _nrt=False, error_model="numpy")
-def run_events(pos, vel, tloc, cell, cells, slot, tcol, pcol, ccol, tcell, dcell, count,
-               key, cqi, cqf, ci, lastt, rapid, fp, ip, acc, logbuf, cdec, img, buf, cand, tb,
+def run_events(pos, vel, tloc, cell, cells, slot, tcol, pcol, ccol, tcell, count,
+               key, cqi, cqf, ci, lastt, rapid, fp, ip, acc, logbuf, img, buf, cand, tb,
                stamp, offs, t_stop, max_coll, max_events):
     """Process events in time order until t_stop, max_coll collisions or max_events events.
 
@@ -791,11 +808,7 @@ def run_events(pos, vel, tloc, cell, cells, slot, tcol, pcol, ccol, tcell, dcell
             i = e
             acc[A_NCROSS] += 1.0
             stream(i, t, pos, vel, tloc, gd, acc)
-            d = dcell[U(i)]
-            c = cell[U(i)]
-            cx = np.int64(cdec[U(c), 0])
-            cy = np.int64(cdec[U(c), 1])
-            cz = np.int64(cdec[U(c), 2])
+            cx, cy, cz, d = pad_cell(i, pos)
             ax = d >> 1                      # axis of the move, and its sign
             neg = d & 1
             sg = 1 - 2 * neg
@@ -850,7 +863,7 @@ def run_events(pos, vel, tloc, cell, cells, slot, tcol, pcol, ccol, tcell, dcell
             cell_insert(i, cn, cell, cells, slot)
             tc, dc = crossing_time(i, t, pos, vel, cx, cy, cz, ell)
             tcell[U(i)] = tc
-            dcell[U(i)] = dc
+            pad_set(i, cx, cy, cz, dc, pos)
             top = nc - 2
             if (near & (cx >= 1) & (cx <= top) & (cy >= 1) & (cy <= top) & (cz >= 1)
                     & (cz <= top)):
@@ -878,7 +891,7 @@ def run_events(pos, vel, tloc, cell, cells, slot, tcol, pcol, ccol, tcell, dcell
             acc[A_NINVALID] += 1.0
             tcol[U(i)] = INF
             scan_all(i, t, delta, pos, cell, cells, slot, tcol, pcol, ccol, count, key,
-                     cqi, cqf, ci, L, gdL, nc, j, buf, cdec, cand, tb, offs)
+                     cqi, cqf, ci, L, gdL, nc, j, buf, cand, tb, offs)
             key[U(i)] = min(tcol[U(i)], tcell[U(i)])
             cq_update(i, key, cqi, cqf, ci)
             continue
@@ -946,16 +959,16 @@ def run_events(pos, vel, tloc, cell, cells, slot, tcol, pcol, ccol, tcell, dcell
             ip[I_BAD] += 0   # grazing/round-off: nothing to do, just re-predict both
         tcol[U(i)] = INF
         tcol[U(k)] = INF
-        c = cell[i]
-        tc, dc = crossing_time(i, t, pos, vel, cdec[U(c), 0], cdec[U(c), 1], cdec[U(c), 2], ell)
+        cx, cy, cz, _ = pad_cell(i, pos)
+        tc, dc = crossing_time(i, t, pos, vel, cx, cy, cz, ell)
         tcell[U(i)] = tc
-        dcell[U(i)] = dc
-        c = cell[k]
-        tc, dc = crossing_time(k, t, pos, vel, cdec[U(c), 0], cdec[U(c), 1], cdec[U(c), 2], ell)
+        pad_set(i, cx, cy, cz, dc, pos)
+        cx, cy, cz, _ = pad_cell(k, pos)
+        tc, dc = crossing_time(k, t, pos, vel, cx, cy, cz, ell)
         tcell[U(k)] = tc
-        dcell[U(k)] = dc
+        pad_set(k, cx, cy, cz, dc, pos)
         scan_two(i, k, t, delta, pos, cell, cells, slot, tcol, pcol, ccol, count, key,
-                 cqi, cqf, ci, L, gdL, nc, j, buf, cdec, cand, tb, stamp, ip, offs)
+                 cqi, cqf, ci, L, gdL, nc, j, buf, cand, tb, stamp, ip, offs)
         key[U(i)] = min(tcol[U(i)], tcell[U(i)])
         cq_update(i, key, cqi, cqf, ci)
         key[U(k)] = min(tcol[U(k)], tcell[U(k)])
@@ -963,12 +976,6 @@ def run_events(pos, vel, tloc, cell, cells, slot, tcol, pcol, ccol, tcell, dcell
 
 
 # --------------------------------------------------------------------------- setup / sync
-def decode_table(nc):
-    """cdec[c] = (cx, cy, cz) for the flat cell index c = cx + nc (cy + nc cz)."""
-    c = np.arange(nc ** 3, dtype=np.int64)
-    return np.ascontiguousarray(np.stack([c % nc, (c // nc) % nc, c // (nc * nc)], axis=1).astype(np.int16))
-
-
 def neighbour_offsets(nc):
     """Flat-index offsets of the interior fast path (cells at least one cell away from every box
     face: there no neighbour wraps and none is across the sheared boundary).
@@ -1023,14 +1030,18 @@ def fill_cells(cell, cells, slot):
 
 @njit(cache=True)
 def build_cells(pos, cell, cells, slot, ell, nc):
+    """Cell indices, cell records, and each particle's cell coordinates in pos[:, 7] (pad_set;
+    direction -1 until predict_all)."""
     for i in range(pos.shape[0]):
-        cell[i] = cell_of(pos[i, 0], pos[i, 1], pos[i, 2], ell, nc)
+        c = cell_of(pos[i, 0], pos[i, 1], pos[i, 2], ell, nc)
+        cell[i] = c
+        pad_set(i, c % nc, (c // nc) % nc, c // (nc * nc), -1, pos)
     fill_cells(cell, cells, slot)
 
 
 @njit(cache=True, error_model="numpy")
-def predict_all(pos, vel, tloc, cell, cells, slot, tcol, pcol, ccol, tcell, dcell, count,
-                key, cqi, cqf, ci, fp, ip, cdec, cand, tb, offs, t):
+def predict_all(pos, vel, tloc, cell, cells, slot, tcol, pcol, ccol, tcell, count,
+                key, cqi, cqf, ci, fp, ip, cand, tb, offs, t):
     """Fresh calendar at time t (all particles at t): crossings, all pair candidates, calendar."""
     N = ip[I_N]
     nc = ip[I_NC]
@@ -1042,10 +1053,10 @@ def predict_all(pos, vel, tloc, cell, cells, slot, tcol, pcol, ccol, tcell, dcel
     buf = np.empty(64, np.int64)
     for i in range(N):
         tcol[i] = INF
-        c = cell[i]
-        tc, dc = crossing_time(i, t, pos, vel, cdec[c, 0], cdec[c, 1], cdec[c, 2], fp[F_ELL])
+        cx, cy, cz, _ = pad_cell(i, pos)
+        tc, dc = crossing_time(i, t, pos, vel, cx, cy, cz, fp[F_ELL])
         tcell[i] = tc
-        dcell[i] = dc
+        pad_set(i, cx, cy, cz, dc, pos)
         key[i] = INF
     if sheared:
         tsh = (ip[I_SNEXT] - fp[F_F0] * nc) / (gd * nc)
@@ -1055,7 +1066,7 @@ def predict_all(pos, vel, tloc, cell, cells, slot, tcol, pcol, ccol, tcell, dcel
     cq_build(key, cqi, cqf, ci, 0.0)
     for i in range(N):
         scan_all(i, t, delta, pos, cell, cells, slot, tcol, pcol, ccol, count, key,
-                 cqi, cqf, ci, L, fp[F_GDL], nc, j, buf, cdec, cand, tb, offs)
+                 cqi, cqf, ci, L, fp[F_GDL], nc, j, buf, cand, tb, offs)
     for i in range(N):
         key[i] = min(tcol[i], tcell[i])
     cq_build(key, cqi, cqf, ci, 0.0)

@@ -93,6 +93,7 @@ class System:
             raise ValueError(f"cell_size must be >= 1 (in diameters), got {cell_size!r}")
         nc = max(5, int(L / target))
         nc = min(nc, int(L))            # cells may not be smaller than d
+        nc = min(nc, K.PADB - 1)        # the packed cell coordinates (kernels.pad_set)
         self.nc = nc
         self.ell = L / nc
         self.seed = seed
@@ -146,7 +147,6 @@ class System:
         self.pcol = np.zeros(N, np.int32)
         self.ccol = np.zeros(N, np.int32)
         self.tcell = np.full(N, np.inf)
-        self.dcell = np.zeros(N, np.int32)
         self.count = np.zeros(N, np.int32)
         self.key = np.full(N + 1, np.inf)          # event calendar: keys + a calendar queue
         self.cqi, self.cqf, self.ci = CQ.cq_alloc(N + 1)
@@ -169,7 +169,6 @@ class System:
         ip[K.I_J] = jc
         ip[K.I_SNEXT] = jc + 1
         ip[K.I_LOGCAP] = int(log_collisions)
-        self.cdec = K.decode_table(nc)
         self._img = np.zeros(6)                  # scratch of run_events (allocates nothing)
         self._buf = np.zeros(64, np.int64)
         self._stamp = np.zeros(nc ** 3, np.int32)
@@ -193,17 +192,17 @@ class System:
 
     def _predict_all(self):
         K.predict_all(self.R, self.R, self.R, self.cell, self.cells, self.slot,
-                      self.tcol, self.pcol, self.ccol, self.tcell, self.dcell, self.count,
-                      self.key, self.cqi, self.cqf, self.ci, self.fp, self.ip, self.cdec,
+                      self.tcol, self.pcol, self.ccol, self.tcell, self.count,
+                      self.key, self.cqi, self.cqf, self.ci, self.fp, self.ip,
                       self._cand, self._tb, self._offs, 0.0)
 
     # ------------------------------------------------------------------ driving
     def advance(self, t_stop: float, max_coll: int, max_events: int = 2 ** 62) -> int:
         """Run events until epoch time t_stop or max_coll collisions; no sync. Returns status."""
         st = K.run_events(self.R, self.R, self.R, self.cell, self.cells, self.slot, self.tcol,
-                          self.pcol, self.ccol, self.tcell, self.dcell, self.count, self.key,
+                          self.pcol, self.ccol, self.tcell, self.count, self.key,
                           self.cqi, self.cqf, self.ci, self.lastt, self.rapid, self.fp, self.ip,
-                          self.acc, self.logbuf, self.cdec, self._img, self._buf, self._cand,
+                          self.acc, self.logbuf, self._img, self._buf, self._cand,
                           self._tb, self._stamp, self._offs, float(t_stop), int(max_coll),
                           int(max_events))
         if st == K.ST_COLLAPSE:

@@ -132,15 +132,18 @@ def test_offset_after_strain_1e6():
 
 
 # ----------------------------------------------------------------------------- cells vs brute force
+@pytest.mark.parametrize("cell_size", [None, 1.0])
 @pytest.mark.parametrize("gd,e1,e2,strain", [(0.0, 1.0, 1.0, 0.0), (0.5, 1.0, 1.0, 0.37),
                                               (0.6, 0.8, 0.95, (10**9, 0.9)),
                                               (1.5, 0.9, 0.9, 0.0)])
-def test_cells_match_brute_force_reference(gd, e1, e2, strain):
+def test_cells_match_brute_force_reference(gd, e1, e2, strain, cell_size):
     """Same collision sequence (pairs, times, impact speeds) as the O(N^2 * 27 images) reference,
-    until chaos amplifies round-off (differences grow from 1e-16 exponentially)."""
+    until chaos amplifies round-off (differences grow from 1e-16 exponentially). cell_size=1:
+    14 cells per side, so most scans take the interior fast path (offsets table, no images)."""
     N, M = 60, 150
     s = System(N, gamma_dot=gd, e1=e1, e2=e2, T_init=1.0, seed=3, log_collisions=M,
-               strain=strain)
+               strain=strain, cell_size=cell_size)
+    assert (s.nc >= K.NEAR_MIN_NC) == (cell_size is not None)
     pos0, vel0, f0 = s.pos.copy(), s.vel.copy(), float(s.fp[K.F_F0])
     s.run(n_collisions=M)
     log = s.collision_log()
@@ -151,11 +154,14 @@ def test_cells_match_brute_force_reference(gd, e1, e2, strain):
     assert n >= 50
 
 
+@pytest.mark.parametrize("cell_size", [None, 1.0])
 @pytest.mark.parametrize("gd,e1,e2", [(0.0, 1.0, 1.0), (0.8, 0.8, 0.95)])
-def test_next_collision_equals_brute_force_along_run(gd, e1, e2):
+def test_next_collision_equals_brute_force_along_run(gd, e1, e2, cell_size):
     """Chaos-free check of the calendar: from 300 successive states of one run, the engine's next
-    collision (pair and time) is the brute-force earliest one over all pairs and 27 images."""
-    s = System(60, gamma_dot=gd, e1=e1, e2=e2, T_init=1.0, seed=8, log_collisions=400)
+    collision (pair and time) is the brute-force earliest one over all pairs and 27 images
+    (cell_size=1: with the interior fast path, see test_cells_match_brute_force_reference)."""
+    s = System(60, gamma_dot=gd, e1=e1, e2=e2, T_init=1.0, seed=8, log_collisions=400,
+               cell_size=cell_size)
     s.run(n_collisions=50)
     ref = np.zeros((1, 4))
     for _ in range(300):
@@ -272,6 +278,92 @@ def test_branch_free_contact_times_equal_pair_time():
     assert t0[1] == 0.0                                # overlapping and approaching: at once
     assert t0[2] == pytest.approx((math.hypot(0.8, 2.0) - 1.0) / math.hypot(0.8, 2.0), rel=1e-6)
     assert t0[0] == np.inf                             # i itself
+
+
+@njit(error_model="numpy")
+def _contact_times_near_vs_general(i, t, R, L, cand):
+    m = cand.shape[0]
+    c8 = np.zeros(m + 8, np.int32)
+    c8[:m] = cand
+    tb = np.zeros((8, m + 8))
+    K.contact_times(i, m, c8, t, 0.0, R, L, 0.0, tb, 6)
+    K.contact_times_near(i, m, c8, t, R, tb, 7)
+    return tb[6, :m].copy(), tb[7, :m].copy()
+
+
+def test_near_contact_times_equal_general_ones_inside_the_box():
+    """The interior fast path's contact times (no image corrections) are contact_times' bit for
+    bit for pairs whose raw differences are the nearest image: candidates within three cells
+    of i in a box of at least NEAR_MIN_NC cells, particles at their own times, overlapping pairs."""
+    rng = np.random.default_rng(12)
+    N, L = 600, 24.0                     # cells of side 4: the region +-3 cells is < L/2 wide
+    pos = 6.0 + rng.random((N, 3)) * 11.0
+    vel = rng.standard_normal((N, 3)) * 1.5
+    pos[1] = pos[0] + [0.7, 0.2, -0.3]    # overlapping and approaching
+    vel[1] = vel[0] + [-1.0, 0.0, 0.0]
+    R = _rows(pos, vel, 0.0)
+    R[2:, 6] = -0.2 * rng.random(N - 2)
+    found = 0
+    for i in (0, 5, 77, 300):
+        near = np.flatnonzero(np.max(np.abs(pos - pos[i]), axis=1) < 3 * 4.0).astype(np.int32)
+        a, b = _contact_times_near_vs_general(i, 0.0, R, L, near)
+        np.testing.assert_array_equal(a, b)
+        found += np.isfinite(a).sum()
+    assert found > 20
+
+
+@pytest.mark.parametrize("j", [-1, 3])
+def test_neighbour_offsets_match_the_general_gathers(j):
+    """The offsets table of the interior fast path lists the same cells in the same order as
+    gather_all / gather_new, and its union table gives scan_two's stamp-deduplicated union (same
+    candidate order, hence bit-identical trajectories)."""
+    nc = 9
+    offs = K.neighbour_offsets(nc)
+    buf = np.zeros(128, np.int64)
+    for cx, cy, cz in [(1, 1, 1), (4, 2, 7), (7, 7, 7), (3, 5, 1)]:
+        c = cx + nc * (cy + nc * cz)
+        nb = K.gather_all(cx, cy, cz, nc, j, buf, 0)
+        assert list(buf[:nb]) == [c + o for o in offs[K.OFF_ALL:K.OFF_ALL + 27]]
+        for d in range(6):
+            nb = K.gather_new(cx, cy, cz, d, nc, j, buf)
+            face = offs[K.OFF_FACE + 9 * d:K.OFF_FACE + 9 * d + 9]
+            assert list(buf[:nb]) == [c + o for o in face]
+    cx, cy, cz = 4, 4, 4
+    c = cx + nc * (cy + nc * cz)
+    mine = K.gather_all(cx, cy, cz, nc, j, buf, 0)
+    own = list(buf[:mine])
+    for rz in (-1, 0, 1):
+        for ry in (-1, 0, 1):
+            for rx in (-1, 0, 1):
+                ck = c + rx + nc * (ry + nc * rz)
+                nb = K.gather_all(cx + rx, cy + ry, cz + rz, nc, j, buf, 0)
+                expect = [q for q in buf[:nb] if q not in own]
+                b = K.OFF_UNION + 20 * ((rx + 1) + 3 * (ry + 1) + 9 * (rz + 1))
+                assert [ck + o for o in offs[b + 1:b + 1 + offs[b]]] == expect
+
+
+def test_packed_cell_coordinates_follow_the_cells():
+    """pos[:, 7] holds each particle's cell coordinates and next crossing direction (pad_set);
+    after a sheared run with many boundary crossings it still decodes to the cell the particle
+    is filed under and that contains it."""
+    s = System(400, gamma_dot=0.5, e1=0.9, e2=0.95, T_init=1.0, seed=6)
+    s.run(n_collisions=5000)
+    assert s.acc[K.A_NCROSS] > 5000
+    p = s.R[:, 7].astype(np.int64)
+    cx, cy, cz, d = p & 1023, (p >> 10) & 1023, (p >> 20) & 1023, (p >> 30) - 1
+    nc = s.nc
+    np.testing.assert_array_equal(cx + nc * (cy + nc * cz), s.cell)
+    x = s.positions()
+    for a, ca in enumerate((cx, cy, cz)):
+        assert np.all(x[:, a] >= ca * s.ell - 1e-9) and np.all(x[:, a] <= (ca + 1) * s.ell + 1e-9)
+    assert set(np.unique(d)) <= set(range(6))
+
+
+def test_peculiar_temperature_kernel_equals_numpy_form():
+    s = System(500, gamma_dot=0.3, e1=0.9, e2=0.9, T_init=1.7, seed=2)
+    s.run(n_collisions=3000)
+    assert K.peculiar_temperature(s.R, s.gamma_dot, s.L) == pytest.approx(s.temperature(),
+                                                                          rel=1e-12)
 
 
 # ----------------------------------------------------------------------------- sheared energy balance

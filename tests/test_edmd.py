@@ -287,12 +287,14 @@ def _contact_times_near_vs_general(i, t, R, L, cand):
     c8[:m] = cand
     tb = np.zeros((8, m + 8))
     K.contact_times(i, m, c8, t, 0.0, R, L, 0.0, tb, 6)
-    K.contact_times_near(i, m, c8, t, R, tb, 7)
+    K.stage_near(m, c8, t, R, tb)
+    K.near_times(i, m, t, R, tb, 7)
     return tb[6, :m].copy(), tb[7, :m].copy()
 
 
 def test_near_contact_times_equal_general_ones_inside_the_box():
-    """The interior fast path's contact times (no image corrections) are contact_times' bit for
+    """The interior fast path's contact times (stage_near + near_times, no image corrections)
+    are contact_times' bit for
     bit for pairs whose raw differences are the nearest image: candidates within three cells
     of i in a box of at least NEAR_MIN_NC cells, particles at their own times, overlapping pairs."""
     rng = np.random.default_rng(12)

@@ -412,33 +412,6 @@ def gather_new(cx, cy, cz, d, nc, j, buf):
 
 
 @njit(cache=True, inline="always", _nrt=False)
-def gather_members(buf, nb, cells, slot, cand):
-    """Copy the members of cells buf[:nb] into cand; returns their number.
-
-    The 3 member slots of each record are copied unconditionally, so a cell with up to 3
-    particles costs no branch (cand has 8 spare entries at the end for that); only an
-    overflowing cell walks its list.
-    """
-    N = cand.shape[0] - 8
-    m = 0
-    for q in range(nb):
-        base = buf[q] * KC
-        n = cells[base]
-        cand[m] = cells[base + 1]
-        cand[m + 1] = cells[base + 2]
-        cand[m + 2] = cells[base + 3]
-        if n > KC - 1:
-            k = cells[overflow_slot(cells, buf[q])]
-            mm = m + KC - 1
-            while k >= 0:
-                cand[mm] = k
-                mm += 1
-                k = slot[N + k]
-        m += n
-    return m
-
-
-@njit(cache=True, inline="always", _nrt=False)
 def contact_times(i, m, cand, t, delta, pos, L, gdL, tb, row):
     """tb[row, q] = next contact time of i and cand[q] (inf if none).
 
@@ -491,45 +464,27 @@ def contact_times(i, m, cand, t, delta, pos, L, gdL, tb, row):
 
 
 @njit(cache=True, inline="always", _nrt=False)
-def contact_times_near(i, m, cand, t, pos, tb, row):
-    """contact_times for candidates whose raw coordinate differences are already the nearest
-    image (the interior fast path: no Lees–Edwards image, no periodic wrap). The same numbers:
-    there the image corrections of contact_times subtract exact zeros."""
-    dti = t - pos[U(i), 6]
-    vxi = pos[U(i), 3]
-    vyi = pos[U(i), 4]
-    vzi = pos[U(i), 5]
-    xi = pos[U(i), 0] + vxi * dti
-    yi = pos[U(i), 1] + vyi * dti
-    zi = pos[U(i), 2] + vzi * dti
+def stage_near(m, cand, t, pos, tb):
+    """tb[0:6, q] = cand[q]'s position at t and its velocity (loads only: the candidates' rows
+    are independent loads that overlap), for near_times."""
     for q in range(m):
-        k = cand[q]
-        dtk = t - pos[U(k), 6]
-        tb[0, q] = (pos[U(k), 0] + pos[U(k), 3] * dtk) - xi
-        tb[1, q] = (pos[U(k), 1] + pos[U(k), 4] * dtk) - yi
-        tb[2, q] = (pos[U(k), 2] + pos[U(k), 5] * dtk) - zi
-        tb[3, q] = pos[U(k), 3] - vxi
-        tb[4, q] = pos[U(k), 4] - vyi
-        tb[5, q] = pos[U(k), 5] - vzi
-    for q in range(m):
-        dx = tb[0, q]
-        dy = tb[1, q]
-        dz = tb[2, q]
-        dvx = tb[3, q]
-        dvy = tb[4, q]
-        dvz = tb[5, q]
-        b = dx * dvx + dy * dvy + dz * dvz
-        c = dx * dx + dy * dy + dz * dz - 1.0
-        a = dvx * dvx + dvy * dvy + dvz * dvz
-        disc = b * b - a * c
-        r = max(c / (math.sqrt(max(disc, 0.0)) - b), 0.0)
-        tb[row, q] = t + r if ((b < 0.0) & (disc >= 0.0)) else INF
+        c = cand[q]
+        dtc = t - pos[U(c), 6]
+        tb[0, q] = pos[U(c), 0] + pos[U(c), 3] * dtc
+        tb[1, q] = pos[U(c), 1] + pos[U(c), 4] * dtc
+        tb[2, q] = pos[U(c), 2] + pos[U(c), 5] * dtc
+        tb[3, q] = pos[U(c), 3]
+        tb[4, q] = pos[U(c), 4]
+        tb[5, q] = pos[U(c), 5]
 
 
 @njit(cache=True, inline="always", _nrt=False)
-def _times_from_staged(i, m, t, pos, tb, row):
-    """tb[row, q] = contact time of i and the candidate staged in tb[0:6, q] (absolute position
-    at t, velocity), raw differences (interior: see contact_times_near)."""
+def near_times(i, m, t, pos, tb, row):
+    """tb[row, q] = contact time of i and the candidate staged in tb[0:6, q] by stage_near, for
+    candidates whose raw coordinate differences are already the nearest image (the interior
+    fast path: no Lees–Edwards image, no periodic wrap). The same numbers as contact_times
+    (tested): the same roundings, and there its image corrections subtract exact zeros. Staging
+    once serves both partners of a collision (scan_two)."""
     dti = t - pos[U(i), 6]
     vxi = pos[U(i), 3]
     vyi = pos[U(i), 4]
@@ -553,27 +508,24 @@ def _times_from_staged(i, m, t, pos, tb, row):
 
 
 @njit(cache=True, inline="always", _nrt=False)
-def contact_times_near2(i, k, m, cand, t, pos, tb):
-    """contact_times_near for two particles (a collision's partners) at once: each candidate's
-    row is staged once (its position at t and velocity: the same roundings as the one-particle
-    form), then i's times go to tb[6], k's to tb[7]."""
-    for q in range(m):
-        c = cand[q]
-        dtc = t - pos[U(c), 6]
-        tb[0, q] = pos[U(c), 0] + pos[U(c), 3] * dtc
-        tb[1, q] = pos[U(c), 1] + pos[U(c), 4] * dtc
-        tb[2, q] = pos[U(c), 2] + pos[U(c), 5] * dtc
-        tb[3, q] = pos[U(c), 3]
-        tb[4, q] = pos[U(c), 4]
-        tb[5, q] = pos[U(c), 5]
-    _times_from_staged(i, m, t, pos, tb, 6)
-    _times_from_staged(k, m, t, pos, tb, 7)
+def interior(cx, cy, cz, nc):
+    """True if cell (cx, cy, cz) is at least one cell away from every box face and the box is
+    wide enough (NEAR_MIN_NC) for the interior fast path (see neighbour_offsets)."""
+    top = nc - 2
+    return ((nc >= NEAR_MIN_NC) & (cx >= 1) & (cx <= top) & (cy >= 1) & (cy <= top)
+            & (cz >= 1) & (cz <= top))
 
 
 @njit(cache=True, inline="always", _nrt=False)
-def gather_members_off(c0, offs, o0, no, cells, slot, cand, m):
-    """gather_members for the cells c0 + offs[o0 : o0 + no] (interior fast path), appended to
-    cand[m:]; returns the new end."""
+def gather_members(c0, offs, o0, no, cells, slot, cand, m):
+    """Copy the members of cells c0 + offs[o0 : o0 + no] into cand[m:]; returns the new end.
+    (A list of cells: c0 = 0, offs = the list; the interior fast path: c0 = the cell, offs =
+    the neighbour_offsets table.)
+
+    The 3 member slots of each record are copied unconditionally, so a cell with up to 3
+    particles costs no branch (cand has 8 spare entries at the end for that); only an
+    overflowing cell walks its list.
+    """
     N = cand.shape[0] - 8
     for q in range(no):
         cc = c0 + offs[o0 + q]
@@ -632,7 +584,7 @@ def scan_list(i, buf, nb, t, delta, pos, cells, slot, tcol, pcol, ccol, count, k
     N = 10^4, simultaneous A/B runs on the two cores). The callers therefore compile with
     error_model="numpy" too (see contact_times), and check their own divisions.
     """
-    m = gather_members(buf, nb, cells, slot, cand)
+    m = gather_members(0, buf, 0, nb, cells, slot, cand, 0)
     contact_times(i, m, cand, t, delta, pos, L, gdL, tb, 6)
     take_hits(i, m, cand, tb, 6, tcol, pcol, ccol, count, key, cqi, cqf, ci)
 
@@ -644,11 +596,10 @@ def scan_all(i, t, delta, pos, cell, cells, slot, tcol, pcol, ccol, count, key, 
     the offsets table, without image corrections, see neighbour_offsets)."""
     cx, cy, cz, _ = pad_cell(i, pos)
     c = cx + nc * (cy + nc * cz)
-    top = nc - 2
-    if ((nc >= NEAR_MIN_NC) & (cx >= 1) & (cx <= top) & (cy >= 1) & (cy <= top) & (cz >= 1)
-            & (cz <= top)):
-        m = gather_members_off(c, offs, OFF_ALL, 27, cells, slot, cand, 0)
-        contact_times_near(i, m, cand, t, pos, tb, 6)
+    if interior(cx, cy, cz, nc):
+        m = gather_members(c, offs, OFF_ALL, 27, cells, slot, cand, 0)
+        stage_near(m, cand, t, pos, tb)
+        near_times(i, m, t, pos, tb, 6)
         take_hits(i, m, cand, tb, 6, tcol, pcol, ccol, count, key, cqi, cqf, ci)
         return
     nb = gather_all(cx, cy, cz, nc, j, buf, 0)
@@ -671,15 +622,14 @@ def scan_two(i, k, t, delta, pos, cell, cells, slot, tcol, pcol, ccol, count, ke
     rx = xk_ - xi_
     ry = yk_ - yi_
     rz = zk_ - zi_
-    top = nc - 2
-    if ((nc >= NEAR_MIN_NC) & (xi_ >= 1) & (xi_ <= top) & (yi_ >= 1) & (yi_ <= top)
-            & (zi_ >= 1) & (zi_ <= top) & (rx + xi_ >= 1) & (rx + xi_ <= top)
-            & (ry + yi_ >= 1) & (ry + yi_ <= top) & (rz + zi_ >= 1) & (rz + zi_ <= top)
-            & (abs(rx) <= 1) & (abs(ry) <= 1) & (abs(rz) <= 1)):
-        m = gather_members_off(c_i, offs, OFF_ALL, 27, cells, slot, cand, 0)
+    if (interior(xi_, yi_, zi_, nc) & interior(xk_, yk_, zk_, nc) & (abs(rx) <= 1)
+            & (abs(ry) <= 1) & (abs(rz) <= 1)):
+        m = gather_members(c_i, offs, OFF_ALL, 27, cells, slot, cand, 0)
         ob = OFF_UNION + 20 * ((rx + 1) + 3 * (ry + 1) + 9 * (rz + 1))
-        m = gather_members_off(c_k, offs, ob + 1, offs[ob], cells, slot, cand, m)
-        contact_times_near2(i, k, m, cand, t, pos, tb)
+        m = gather_members(c_k, offs, ob + 1, offs[ob], cells, slot, cand, m)
+        stage_near(m, cand, t, pos, tb)
+        near_times(i, m, t, pos, tb, 6)
+        near_times(k, m, t, pos, tb, 7)
         take_hits(i, m, cand, tb, 6, tcol, pcol, ccol, count, key, cqi, cqf, ci)
         take_hits(k, m, cand, tb, 7, tcol, pcol, ccol, count, key, cqi, cqf, ci)
         return
@@ -697,7 +647,7 @@ def scan_two(i, k, t, delta, pos, cell, cells, slot, tcol, pcol, ccol, count, ke
                 buf[n] = c
                 n += 1
         nb = n
-    m = gather_members(buf, nb, cells, slot, cand)
+    m = gather_members(0, buf, 0, nb, cells, slot, cand, 0)
     contact_times(i, m, cand, t, delta, pos, L, gdL, tb, 6)
     contact_times(k, m, cand, t, delta, pos, L, gdL, tb, 7)
     take_hits(i, m, cand, tb, 6, tcol, pcol, ccol, count, key, cqi, cqf, ci)
@@ -758,7 +708,6 @@ def run_events(pos, vel, tloc, cell, cells, slot, tcol, pcol, ccol, tcell, count
     e2 = fp[F_E2]
     vc = fp[F_VC]
     sheared = gd != 0.0
-    near = nc >= NEAR_MIN_NC
     ncoll = 0
     nev = 0
     while True:
@@ -864,12 +813,11 @@ def run_events(pos, vel, tloc, cell, cells, slot, tcol, pcol, ccol, tcell, count
             tc, dc = crossing_time(i, t, pos, vel, cx, cy, cz, ell)
             tcell[U(i)] = tc
             pad_set(i, cx, cy, cz, dc, pos)
-            top = nc - 2
-            if (near & (cx >= 1) & (cx <= top) & (cy >= 1) & (cy <= top) & (cz >= 1)
-                    & (cz <= top)):
+            if interior(cx, cy, cz, nc):
                 # interior fast path: the new face from the offsets table, no image corrections
-                m = gather_members_off(cn, offs, OFF_FACE + 9 * d, 9, cells, slot, cand, 0)
-                contact_times_near(i, m, cand, t, pos, tb, 6)
+                m = gather_members(cn, offs, OFF_FACE + 9 * d, 9, cells, slot, cand, 0)
+                stage_near(m, cand, t, pos, tb)
+                near_times(i, m, t, pos, tb, 6)
                 take_hits(i, m, cand, tb, 6, tcol, pcol, ccol, count, key, cqi, cqf, ci)
             else:
                 delta = le_delta(t, fp) if sheared else 0.0

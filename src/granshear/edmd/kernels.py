@@ -10,17 +10,19 @@ pos[N,8]            one cache line per particle: x, y, z (at the particle's own 
                     next crossing packed into one exact integer (pad_set / pad_cell). (The
                     ``vel`` and ``tloc`` arguments of the kernels are the same array, kept in the
                     signatures for readability.)
-cell[N]             flat cell index c = cx + nc*(cy + nc*cz)
-cells, slot         cell contents as records of KC = 4 int32 (16 bytes, four cells per cache line):
-                    cells[c*KC] = n, the number of particles in cell c, cells[c*KC + 1 :
+cells, link         cell contents as records of KC = 4 int32 (16 bytes, four cells per cache line):
+                    cells[c*KC] = n, the number of particles in cell c (flat index
+                    c = cx + nc*(cy + nc*cz), from the coordinates in pos[:, 7]), cells[c*KC + 1 :
                     c*KC + 1 + min(n, 3)] its first 3 members, the rest (n > 3: 0.2 % of cells
-                    at the default ~0.5 particles per cell) in an overflow list with head cells[OV + c], OV =
-                    KC nc^3 (-1 = none) and links slot[N + k]. slot[i] is i's place in its
-                    record, -1 if in the overflow list; removal moves a later member into the
-                    hole. One cache line gives a cell's count and members, and a face scan copies
-                    the 9 cells' members into one candidate list without a branch per cell
-                    (measured: the linked lists' unpredictable "cell empty?" branches cost ~1/3
-                    of a scan)
+                    at the default ~0.5 particles per cell) in an overflow list with head
+                    cells[OV + c], OV = KC nc^3 (-1 = none) and links link[k]. Removal finds i in
+                    the record it loads anyway (or else in the overflow list) and moves a later
+                    member into the hole. One cache line gives a cell's count and members, and a
+                    face scan copies the 9 cells' members into one candidate list without a
+                    branch per cell (measured: the linked lists' unpredictable "cell empty?"
+                    branches cost ~1/3 of a scan). No per-particle cell index or slot array: at
+                    N = 10^4 the working set sits at the 2 MB L2's edge, and each such array
+                    was one more line per crossing
 tcol, pcol, ccol    each particle's best collision candidate: time, partner, partner's collision
                     counter when it was predicted (the candidate is stale if count[partner] moved)
 tcell               next cell-crossing time (its direction, 0:+x 1:-x 2:+y 3:-y 4:+z 5:-z, is
@@ -266,48 +268,45 @@ def overflow_slot(cells, c):
 
 
 @njit(cache=True, inline="always", _nrt=False)
-def cell_insert(i, c, cell, cells, slot):
+def cell_insert(i, c, cells, link):
     """Add i to cell c: in the record's next slot, or at the head of the overflow list."""
     b = c * KC
     n = cells[U(b)]
     if n < KC - 1:
         cells[U(b + 1 + n)] = i
-        slot[U(i)] = n
     else:
         ov = overflow_slot(cells, c)
-        slot[i] = -1
-        slot[cell.shape[0] + i] = cells[ov]
+        link[i] = cells[ov]
         cells[ov] = i
     cells[U(b)] = n + 1
-    cell[U(i)] = c
 
 
 @njit(cache=True, inline="always", _nrt=False)
-def cell_remove(i, cell, cells, slot):
-    """Take i out of its cell; a later member (the overflow head, else the last) fills the hole."""
-    N = cell.shape[0]
-    c = cell[U(i)]
+def cell_remove(i, c, cells, link):
+    """Take i out of cell c; a later member (the overflow head, else the last) fills the hole.
+
+    i's place is found in the record (one line, loaded for the count anyway; only the first
+    min(n, 3) slots count, later ones hold stale ids); not there means the overflow list."""
     b = c * KC
     n = cells[U(b)]
-    s = slot[U(i)]
+    s = -1
+    for p in range(KC - 2, -1, -1):
+        s = p if ((cells[U(b + 1 + p)] == i) & (p < n)) else s
     ov = overflow_slot(cells, c)
     if s < 0:                                   # i is in the overflow list: unlink it
         k = cells[ov]
         if k == i:
-            cells[ov] = slot[N + i]
+            cells[ov] = link[i]
         else:
-            while slot[N + k] != i:
-                k = slot[N + k]
-            slot[N + k] = slot[N + i]
+            while link[k] != i:
+                k = link[k]
+            link[k] = link[i]
     elif n > KC - 1:                            # refill the hole from the overflow list
         h = cells[ov]
-        cells[ov] = slot[N + h]
+        cells[ov] = link[h]
         cells[b + 1 + s] = h
-        slot[h] = s
     else:
-        k = cells[U(b + n)]
-        cells[U(b + 1 + s)] = k
-        slot[U(k)] = s
+        cells[U(b + 1 + s)] = cells[U(b + n)]
     cells[U(b)] = n - 1
 
 
@@ -517,7 +516,7 @@ def interior(cx, cy, cz, nc):
 
 
 @njit(cache=True, inline="always", _nrt=False)
-def gather_members(c0, offs, o0, no, cells, slot, cand, m):
+def gather_members(c0, offs, o0, no, cells, link, cand, m):
     """Copy the members of cells c0 + offs[o0 : o0 + no] into cand[m:]; returns the new end.
     (A list of cells: c0 = 0, offs = the list; the interior fast path: c0 = the cell, offs =
     the neighbour_offsets table.)
@@ -526,7 +525,6 @@ def gather_members(c0, offs, o0, no, cells, slot, cand, m):
     particles costs no branch (cand has 8 spare entries at the end for that); only an
     overflowing cell walks its list.
     """
-    N = cand.shape[0] - 8
     for q in range(no):
         cc = c0 + offs[o0 + q]
         base = cc * KC
@@ -540,7 +538,7 @@ def gather_members(c0, offs, o0, no, cells, slot, cand, m):
             while k >= 0:
                 cand[mm] = k
                 mm += 1
-                k = slot[N + k]
+                k = link[k]
         m += n
     return m
 
@@ -574,7 +572,7 @@ def take_hits(i, m, cand, tb, row, tcol, pcol, ccol, count, key, cqi, cqf, ci):
 
 
 @njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def scan_list(i, buf, nb, t, delta, pos, cells, slot, tcol, pcol, ccol, count, key, cqi,
+def scan_list(i, buf, nb, t, delta, pos, cells, link, tcol, pcol, ccol, count, key, cqi,
               cqf, ci, L, gdL, cand, tb):
     """Predict i against every particle of cells buf[:nb]; update both candidates.
 
@@ -584,31 +582,31 @@ def scan_list(i, buf, nb, t, delta, pos, cells, slot, tcol, pcol, ccol, count, k
     N = 10^4, simultaneous A/B runs on the two cores). The callers therefore compile with
     error_model="numpy" too (see contact_times), and check their own divisions.
     """
-    m = gather_members(0, buf, 0, nb, cells, slot, cand, 0)
+    m = gather_members(0, buf, 0, nb, cells, link, cand, 0)
     contact_times(i, m, cand, t, delta, pos, L, gdL, tb, 6)
     take_hits(i, m, cand, tb, 6, tcol, pcol, ccol, count, key, cqi, cqf, ci)
 
 
 @njit(cache=True, _nrt=False, error_model="numpy")
-def scan_all(i, t, delta, pos, cell, cells, slot, tcol, pcol, ccol, count, key, cqi,
+def scan_all(i, t, delta, pos, cells, link, tcol, pcol, ccol, count, key, cqi,
              cqf, ci, L, gdL, nc, j, buf, cand, tb, offs):
     """Predict i against all particles of its (sheared) neighbourhood (an interior cell: from
     the offsets table, without image corrections, see neighbour_offsets)."""
     cx, cy, cz, _ = pad_cell(i, pos)
     c = cx + nc * (cy + nc * cz)
     if interior(cx, cy, cz, nc):
-        m = gather_members(c, offs, OFF_ALL, 27, cells, slot, cand, 0)
+        m = gather_members(c, offs, OFF_ALL, 27, cells, link, cand, 0)
         stage_near(m, cand, t, pos, tb)
         near_times(i, m, t, pos, tb, 6)
         take_hits(i, m, cand, tb, 6, tcol, pcol, ccol, count, key, cqi, cqf, ci)
         return
     nb = gather_all(cx, cy, cz, nc, j, buf, 0)
-    scan_list(i, buf, nb, t, delta, pos, cells, slot, tcol, pcol, ccol, count, key,
+    scan_list(i, buf, nb, t, delta, pos, cells, link, tcol, pcol, ccol, count, key,
               cqi, cqf, ci, L, gdL, cand, tb)
 
 
 @njit(cache=True, _nrt=False, error_model="numpy")
-def scan_two(i, k, t, delta, pos, cell, cells, slot, tcol, pcol, ccol, count, key, cqi,
+def scan_two(i, k, t, delta, pos, cells, link, tcol, pcol, ccol, count, key, cqi,
              cqf, ci, L, gdL, nc, j, buf, cand, tb, stamp, ip, offs):
     """scan_all(i) then scan_all(k) (same results), for the two partners of a collision: their
     neighbourhoods overlap (the particles touch), so the union of cells is gathered once (cells
@@ -624,9 +622,9 @@ def scan_two(i, k, t, delta, pos, cell, cells, slot, tcol, pcol, ccol, count, ke
     rz = zk_ - zi_
     if (interior(xi_, yi_, zi_, nc) & interior(xk_, yk_, zk_, nc) & (abs(rx) <= 1)
             & (abs(ry) <= 1) & (abs(rz) <= 1)):
-        m = gather_members(c_i, offs, OFF_ALL, 27, cells, slot, cand, 0)
+        m = gather_members(c_i, offs, OFF_ALL, 27, cells, link, cand, 0)
         ob = OFF_UNION + 20 * ((rx + 1) + 3 * (ry + 1) + 9 * (rz + 1))
-        m = gather_members(c_k, offs, ob + 1, offs[ob], cells, slot, cand, m)
+        m = gather_members(c_k, offs, ob + 1, offs[ob], cells, link, cand, m)
         stage_near(m, cand, t, pos, tb)
         near_times(i, m, t, pos, tb, 6)
         near_times(k, m, t, pos, tb, 7)
@@ -647,7 +645,7 @@ def scan_two(i, k, t, delta, pos, cell, cells, slot, tcol, pcol, ccol, count, ke
                 buf[n] = c
                 n += 1
         nb = n
-    m = gather_members(0, buf, 0, nb, cells, slot, cand, 0)
+    m = gather_members(0, buf, 0, nb, cells, link, cand, 0)
     contact_times(i, m, cand, t, delta, pos, L, gdL, tb, 6)
     contact_times(k, m, cand, t, delta, pos, L, gdL, tb, 7)
     take_hits(i, m, cand, tb, 6, tcol, pcol, ccol, count, key, cqi, cqf, ci)
@@ -686,7 +684,7 @@ def le_delta(t, fp):
 
 # --------------------------------------------------------------------------- event loop
 @njit(cache=True, _nrt=False, error_model="numpy")
-def run_events(pos, vel, tloc, cell, cells, slot, tcol, pcol, ccol, tcell, count,
+def run_events(pos, vel, tloc, cells, link, tcol, pcol, ccol, tcell, count,
                key, cqi, cqf, ci, lastt, rapid, fp, ip, acc, logbuf, img, buf, cand, tb,
                stamp, offs, t_stop, max_coll, max_events):
     """Process events in time order until t_stop, max_coll collisions or max_events events.
@@ -743,10 +741,10 @@ def run_events(pos, vel, tloc, cell, cells, slot, tcol, pcol, ccol, tcell, count
                             i = cells[ct * KC + 1 + s_]
                         else:
                             i = kov
-                            kov = slot[N + kov]
+                            kov = link[kov]
                         ti = tcol[i]
                         nb = gather_block(0, cx - j - 2, 1, cz - 1, 3, nc, buf, 0)
-                        scan_list(i, buf, nb, t, delta, pos, cells, slot, tcol, pcol,
+                        scan_list(i, buf, nb, t, delta, pos, cells, link, tcol, pcol,
                                   ccol, count, key, cqi, cqf, ci, L, gdL, cand, tb)
                         if tcol[i] < ti and tcol[i] < key[i]:
                             key[i] = tcol[i]
@@ -758,6 +756,7 @@ def run_events(pos, vel, tloc, cell, cells, slot, tcol, pcol, ccol, tcell, count
             acc[A_NCROSS] += 1.0
             stream(i, t, pos, vel, tloc, gd, acc)
             cx, cy, cz, d = pad_cell(i, pos)
+            c_old = cx + nc * (cy + nc * cz)
             ax = d >> 1                      # axis of the move, and its sign
             neg = d & 1
             sg = 1 - 2 * neg
@@ -808,14 +807,14 @@ def run_events(pos, vel, tloc, cell, cells, slot, tcol, pcol, ccol, tcell, count
                 cx = min(max(int(x / ell), 0), nc - 1)
                 full = True
             cn = cx + nc * (cy + nc * cz)
-            cell_remove(i, cell, cells, slot)
-            cell_insert(i, cn, cell, cells, slot)
+            cell_remove(i, c_old, cells, link)
+            cell_insert(i, cn, cells, link)
             tc, dc = crossing_time(i, t, pos, vel, cx, cy, cz, ell)
             tcell[U(i)] = tc
             pad_set(i, cx, cy, cz, dc, pos)
             if interior(cx, cy, cz, nc):
                 # interior fast path: the new face from the offsets table, no image corrections
-                m = gather_members(cn, offs, OFF_FACE + 9 * d, 9, cells, slot, cand, 0)
+                m = gather_members(cn, offs, OFF_FACE + 9 * d, 9, cells, link, cand, 0)
                 stage_near(m, cand, t, pos, tb)
                 near_times(i, m, t, pos, tb, 6)
                 take_hits(i, m, cand, tb, 6, tcol, pcol, ccol, count, key, cqi, cqf, ci)
@@ -825,7 +824,7 @@ def run_events(pos, vel, tloc, cell, cells, slot, tcol, pcol, ccol, tcell, count
                     nb = gather_all(cx, cy, cz, nc, j, buf, 0)
                 else:
                     nb = gather_new(cx, cy, cz, d, nc, j, buf)
-                scan_list(i, buf, nb, t, delta, pos, cells, slot, tcol, pcol, ccol, count,
+                scan_list(i, buf, nb, t, delta, pos, cells, link, tcol, pcol, ccol, count,
                           key, cqi, cqf, ci, L, gdL, cand, tb)
             key[U(i)] = min(tcol[U(i)], tcell[U(i)])
             cq_update_inline(i, key, cqi, cqf, ci)
@@ -838,7 +837,7 @@ def run_events(pos, vel, tloc, cell, cells, slot, tcol, pcol, ccol, tcell, count
             # stale: the partner collided since; predict i afresh
             acc[A_NINVALID] += 1.0
             tcol[U(i)] = INF
-            scan_all(i, t, delta, pos, cell, cells, slot, tcol, pcol, ccol, count, key,
+            scan_all(i, t, delta, pos, cells, link, tcol, pcol, ccol, count, key,
                      cqi, cqf, ci, L, gdL, nc, j, buf, cand, tb, offs)
             key[U(i)] = min(tcol[U(i)], tcell[U(i)])
             cq_update(i, key, cqi, cqf, ci)
@@ -915,7 +914,7 @@ def run_events(pos, vel, tloc, cell, cells, slot, tcol, pcol, ccol, tcell, count
         tc, dc = crossing_time(k, t, pos, vel, cx, cy, cz, ell)
         tcell[U(k)] = tc
         pad_set(k, cx, cy, cz, dc, pos)
-        scan_two(i, k, t, delta, pos, cell, cells, slot, tcol, pcol, ccol, count, key,
+        scan_two(i, k, t, delta, pos, cells, link, tcol, pcol, ccol, count, key,
                  cqi, cqf, ci, L, gdL, nc, j, buf, cand, tb, stamp, ip, offs)
         key[U(i)] = min(tcol[U(i)], tcell[U(i)])
         cq_update(i, key, cqi, cqf, ci)
@@ -967,28 +966,29 @@ def neighbour_offsets(nc):
 
 
 @njit(cache=True)
-def fill_cells(cell, cells, slot):
-    """Cell records from the cell indices (particles in index order within a cell)."""
+def fill_cells(cell, cells, link):
+    """Cell records from the cell indices cell[i] (particles in index order within a cell)."""
     ov = overflow_slot(cells, 0)
     cells[:ov] = 0
     cells[ov:] = -1
     for i in range(cell.shape[0]):
-        cell_insert(i, cell[i], cell, cells, slot)
+        cell_insert(i, cell[i], cells, link)
 
 
 @njit(cache=True)
-def build_cells(pos, cell, cells, slot, ell, nc):
-    """Cell indices, cell records, and each particle's cell coordinates in pos[:, 7] (pad_set;
-    direction -1 until predict_all)."""
+def build_cells(pos, cells, link, ell, nc):
+    """Cell records, and each particle's cell coordinates in pos[:, 7] (pad_set; direction -1
+    until predict_all)."""
+    cell = np.empty(pos.shape[0], np.int64)
     for i in range(pos.shape[0]):
         c = cell_of(pos[i, 0], pos[i, 1], pos[i, 2], ell, nc)
         cell[i] = c
         pad_set(i, c % nc, (c // nc) % nc, c // (nc * nc), -1, pos)
-    fill_cells(cell, cells, slot)
+    fill_cells(cell, cells, link)
 
 
 @njit(cache=True, error_model="numpy")
-def predict_all(pos, vel, tloc, cell, cells, slot, tcol, pcol, ccol, tcell, count,
+def predict_all(pos, vel, tloc, cells, link, tcol, pcol, ccol, tcell, count,
                 key, cqi, cqf, ci, fp, ip, cand, tb, offs, t):
     """Fresh calendar at time t (all particles at t): crossings, all pair candidates, calendar."""
     N = ip[I_N]
@@ -1013,7 +1013,7 @@ def predict_all(pos, vel, tloc, cell, cells, slot, tcol, pcol, ccol, tcell, coun
         key[N] = INF
     cq_build(key, cqi, cqf, ci, 0.0)
     for i in range(N):
-        scan_all(i, t, delta, pos, cell, cells, slot, tcol, pcol, ccol, count, key,
+        scan_all(i, t, delta, pos, cells, link, tcol, pcol, ccol, count, key,
                  cqi, cqf, ci, L, fp[F_GDL], nc, j, buf, cand, tb, offs)
     for i in range(N):
         key[i] = min(tcol[i], tcell[i])

@@ -138,9 +138,8 @@ class System:
         self.pos = self.R[:, 0:3]       # views
         self.vel = self.R[:, 3:6]
         self.tloc = self.R[:, 6]
-        self.cell = np.zeros(N, np.int32)
-        # cell contents: records of K.KC int32 + overflow heads; slots + overflow links
-        self.slot = np.zeros(2 * N, np.int32)
+        # cell contents: records of K.KC int32 + overflow heads; overflow links
+        self.link = np.zeros(N, np.int32)
         self._cand = np.zeros(N + 8, np.int32)   # scratch of the scans: candidates, times
         self._tb = np.zeros((8, N + 8))
         self.tcol = np.full(N, np.inf)
@@ -175,7 +174,7 @@ class System:
         self._offs = K.neighbour_offsets(nc)
         self.t_epoch = 0.0          # absolute time at the current epoch start
         self.cells = np.zeros(nc ** 3 * (K.KC + 1), np.int32)
-        K.build_cells(self.R, self.cell, self.cells, self.slot, self.ell, nc)
+        K.build_cells(self.R, self.cells, self.link, self.ell, nc)
         self._predict_all()
 
     # ------------------------------------------------------------------ set-up helpers
@@ -191,7 +190,7 @@ class System:
         raise RuntimeError(f"could not place {N} non-overlapping spheres at phi={self.phi}")
 
     def _predict_all(self):
-        K.predict_all(self.R, self.R, self.R, self.cell, self.cells, self.slot,
+        K.predict_all(self.R, self.R, self.R, self.cells, self.link,
                       self.tcol, self.pcol, self.ccol, self.tcell, self.count,
                       self.key, self.cqi, self.cqf, self.ci, self.fp, self.ip,
                       self._cand, self._tb, self._offs, 0.0)
@@ -199,7 +198,7 @@ class System:
     # ------------------------------------------------------------------ driving
     def advance(self, t_stop: float, max_coll: int, max_events: int = 2 ** 62) -> int:
         """Run events until epoch time t_stop or max_coll collisions; no sync. Returns status."""
-        st = K.run_events(self.R, self.R, self.R, self.cell, self.cells, self.slot, self.tcol,
+        st = K.run_events(self.R, self.R, self.R, self.cells, self.link, self.tcol,
                           self.pcol, self.ccol, self.tcell, self.count, self.key,
                           self.cqi, self.cqf, self.ci, self.lastt, self.rapid, self.fp, self.ip,
                           self.acc, self.logbuf, self._img, self._buf, self._cand,
@@ -303,6 +302,14 @@ class System:
         """Lees–Edwards x offset of the image box above, delta = L * frac(strain), at sync time."""
         return self.L * float(self.fp[K.F_F0])
 
+    @property
+    def cell(self) -> np.ndarray:
+        """Flat cell index cx + nc (cy + nc cz) of every particle, from the coordinates packed in
+        the state row (the engine keeps no separate cell array)."""
+        p = self.R[:, 7].astype(np.int64)
+        m = K.PADB - 1
+        return ((p & m) + self.nc * (((p >> 10) & m) + self.nc * ((p >> 20) & m))).astype(np.int32)
+
     def _check_synced(self):
         if not np.all(self.tloc == self.tloc[0]):
             raise RuntimeError("state not synced: call sync() first")
@@ -353,19 +360,18 @@ class System:
             return False
         seen = np.zeros(self.N, bool)
         KC, N, nc3 = K.KC, self.N, self.nc ** 3
+        cell = self.cell
         for c in range(nc3):
             n = int(self.cells[c * KC])
             members = [int(k) for k in self.cells[c * KC + 1: c * KC + 1 + min(n, KC - 1)]]
             k = int(self.cells[KC * nc3 + c])
             while k >= 0 and len(members) <= N:
-                if self.slot[k] != -1:
-                    return False
                 members.append(k)
-                k = int(self.slot[N + k])
+                k = int(self.link[k])
             if len(members) != n:
                 return False
-            for s, k in enumerate(members):
-                if self.cell[k] != c or seen[k] or (s < KC - 1 and self.slot[k] != s):
+            for k in members:
+                if not 0 <= k < N or cell[k] != c or seen[k]:
                     return False
                 seen[k] = True
         return bool(seen.all())

@@ -261,6 +261,12 @@ def pad_set(i, cx, cy, cz, d, pos):
     pos[U(i), 7] = float(cx + PADB * (cy + PADB * (cz + PADB * (d + 1))))
 
 
+def cell_dtype(N):
+    """Integer type of the cell records for N particles: int16 while the ids (and counts) fit,
+    int32 beyond (the kernels compile for either)."""
+    return np.int16 if N <= np.iinfo(np.int16).max else np.int32
+
+
 @njit(cache=True, inline="always", _nrt=False)
 def overflow_slot(cells, c):
     """Index in ``cells`` of cell c's overflow-list head (after the nc^3 records of KC int32)."""

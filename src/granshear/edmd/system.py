@@ -173,7 +173,9 @@ class System:
         self._stamp = np.zeros(nc ** 3, np.int32)
         self._offs = K.neighbour_offsets(nc)
         self.t_epoch = 0.0          # absolute time at the current epoch start
-        self.cells = np.zeros(nc ** 3 * (K.KC + 1), np.int32)
+        # int16 records (8 bytes: eight cells per cache line) while ids fit, else int32: at
+        # N = 10^4 that is 140 kB less of a working set at the L2's edge
+        self.cells = np.zeros(nc ** 3 * (K.KC + 1), K.cell_dtype(N))
         K.build_cells(self.R, self.cells, self.link, self.ell, nc)
         self._predict_all()
 

@@ -60,8 +60,14 @@ def test_maxwell_distribution_from_monoenergetic_start():
     T = s.temperature()
     v = s.velocities().ravel() / math.sqrt(T)
     assert stats.kstest(v, "norm").pvalue > 1e-3
-    # kurtosis of a Maxwellian component: 3
-    assert abs(stats.kurtosis(v, fisher=False) - 3.0) < 0.15
+    # kurtosis of a Maxwellian component: 3 (the start's is 1.8). One snapshot's 3N components
+    # give it only to +-0.09 (sqrt(24/3N)), so a 0.15 band would fail one correct run in ten:
+    # pool 8 snapshots 5 collisions per particle apart (+-0.03; the band is then ~5 errors wide)
+    snaps = [v]
+    for _ in range(7):
+        s.run(n_collisions=5 * N)
+        snaps.append(s.velocities().ravel() / math.sqrt(s.temperature()))
+    assert abs(stats.kurtosis(np.concatenate(snaps), fisher=False) - 3.0) < 0.15
 
 
 def test_enskog_collision_frequency_1_percent():

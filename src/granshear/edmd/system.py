@@ -240,8 +240,11 @@ class System:
             nc = self.nc
             tsh = (self.ip[K.I_SNEXT] - self.fp[K.F_F0] * nc) / (self.gamma_dot * nc)
             self.key[self.N] = max(tsh, 0.0)
-        # every key moved by -t: the calendar's buckets are rebuilt (O(N), once per chunk)
-        CQ.cq_build(self.key, self.cqi, self.cqf, self.ci, 0.0)
+        # every key moved by -t: the calendar's buckets are rebuilt (O(N), once per chunk), with
+        # the width it has adapted to (re-estimating it from the keys took 2/3 of a sync; the
+        # queue still re-adapts at every year's end and when a bucket crowds; the order of
+        # events is a function of the keys alone, so this changes no trajectory)
+        CQ.cq_build(self.key, self.cqi, self.cqf, self.ci, float(self.cqf[CQ.F_W]))
         self.fp[K.F_TNOW] = 0.0
         self.t_epoch += t
         self.fp[K.F_TEPOCH] = self.t_epoch
@@ -254,12 +257,14 @@ class System:
         return a
 
     def chunk_dt(self) -> float:
-        """A time interval of about N/2 collisions at the current temperature, and at most ten
-        box-crossing times: every chunk ends with a sync that rebases the clock, so even a cold,
-        nearly collisionless sheared gas (1/ν → ∞) never runs one epoch whose clock grows with the
-        strain (which costs the positions their precision)."""
+        """A time interval of about 2N collisions (four mean free times) at the current
+        temperature, and at most ten box-crossing times: every chunk ends with a sync that
+        rebases the clock, so even a cold, nearly collisionless sheared gas (1/ν → ∞) never runs
+        one epoch whose clock grows with the strain (which costs the positions their precision).
+        A sync costs ~0.1 ms plus the refill of the caches at N = 10^4 (measured ~0.3 ms in all):
+        2.6 % of a chunk of N/2 collisions, 0.7 % of one of 2N."""
         T = max(K.peculiar_temperature(self.R, self.gamma_dot, self.L), 1e-300)
-        dt = 1.0 / enskog_collision_frequency(T, self.phi)
+        dt = 4.0 / enskog_collision_frequency(T, self.phi)
         v = math.sqrt(T) + abs(self.gamma_dot) * self.L
         return min(dt, 10.0 * self.L / v)
 

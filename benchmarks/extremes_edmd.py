@@ -273,12 +273,14 @@ def case_long(quick):
 
 def free_streaming_strain(strain, gamma_dot=1.0, chunk=None):
     """4 particles, no peculiar velocity, z-separated (no collision possible), sheared: every
-    particle moves exactly at gamma_dot*y along x. One epoch (T = 0: chunk_dt is infinite)."""
+    particle moves exactly with the flow u = gamma_dot*(y - L/2) along x (the engine's frame has
+    the mid-plane at rest). One epoch (T = 0: chunk_dt is infinite)."""
     from granshear.edmd import System
     L = 20.0
     pos = np.array([[1.0, 0.6, 2.0], [5.0, 1.1, 7.0], [9.0, 1.7, 12.0], [13.0, 2.3, 17.0]])
     vel = np.zeros_like(pos)
-    vel[:, 0] = gamma_dot * pos[:, 1]
+    u = gamma_dot * (pos[:, 1] - 0.5 * L)
+    vel[:, 0] = u
     s = System(4, gamma_dot=gamma_dot, e1=1.0, e2=1.0, box=L, positions=pos, velocities=vel,
                cell_size=4.0)
     c0 = time.process_time()
@@ -288,7 +290,7 @@ def free_streaming_strain(strain, gamma_dot=1.0, chunk=None):
         for _ in range(int(round(strain / gamma_dot / chunk))):
             s.run(t=chunk)
     p = s.positions()
-    xexp = np.mod(pos[:, 0] + gamma_dot * pos[:, 1] * s.time, L)
+    xexp = np.mod(pos[:, 0] + u * s.time, L)
     dx = np.abs(p[:, 0] - xexp)
     dx = np.minimum(dx, L - dx)
     return dict(strain=s.strain, strain_periods=s.strain_periods, offset=s.offset, L=L,

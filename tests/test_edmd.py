@@ -108,7 +108,7 @@ def test_lees_edwards_reimaging(strain0, direction):
     assert v[0] == pytest.approx(0.2 - direction * gd * L, abs=1e-12)
     # peculiar velocity is continuous across the boundary (V_x = V_x0 - gd v_y t in free flight)
     V = s.peculiar_velocities()[0]
-    assert V[0] == pytest.approx(0.2 - gd * y0 - gd * direction * 0.2, abs=1e-12)
+    assert V[0] == pytest.approx(0.2 - gd * (y0 - L / 2) - gd * direction * 0.2, abs=1e-12)
     # strain bookkeeping: the integer part is exact, the fraction moved by gd * t
     periods = strain0[0] if isinstance(strain0, tuple) else math.floor(strain0)
     assert s.strain_periods == periods
@@ -409,7 +409,7 @@ def test_kinetic_stress_integral_matches_free_flight():
     """The analytic stream integral of V_x V_y equals the quadrature of snapshots (no collisions)."""
     L, gd = 20.0, 0.5
     pos = [[3.0, 4.0, 5.0], [15.0, 12.0, 15.0]]
-    vel = [[0.3 + gd * 4.0, 0.7, 0.1], [-0.3 + gd * 12.0, 0.2, 0.4]]
+    vel = [[0.3 + gd * (4.0 - L / 2), 0.7, 0.1], [-0.3 + gd * (12.0 - L / 2), 0.2, 0.4]]
     s = System(2, box=L, gamma_dot=gd, positions=pos, velocities=vel)
     s.read_acc()
     ts = np.linspace(0.0, 3.0, 3001)

@@ -218,7 +218,8 @@ def _free_stream(strain, chunk):
     gd = 1.0
     pos = np.array([[1.0, 0.6, 2.0], [5.0, 1.1, 7.0], [9.0, 1.7, 12.0], [13.0, 2.3, 17.0]])
     vel = np.zeros_like(pos)
-    vel[:, 0] = gd * pos[:, 1]
+    u = gd * (pos[:, 1] - 0.5 * L)          # the flow (mid-plane at rest, kernels.FRAME)
+    vel[:, 0] = u
     s = System(4, gamma_dot=gd, e1=1.0, e2=1.0, box=L, positions=pos, velocities=vel,
                cell_size=4.0)
     if chunk is None:
@@ -227,7 +228,7 @@ def _free_stream(strain, chunk):
         for _ in range(int(round(strain / gd / chunk))):
             s.run(t=chunk)
     p = s.positions()
-    xexp = np.mod(pos[:, 0] + gd * pos[:, 1] * s.time, L)
+    xexp = np.mod(pos[:, 0] + u * s.time, L)
     dx = np.abs(p[:, 0] - xexp)
     return dict(strain=s.strain, offset=s.offset, L=L, n_coll=s.n_collisions, p=p,
                 max_dx=float(np.minimum(dx, L - dx).max()),
@@ -245,7 +246,7 @@ def _check_free_stream(o, S, tol):
 
 @pytest.mark.parametrize("chunk,tol", [(None, 1e-4), (100.0, 1e-8)])
 def test_free_streaming_strain_1e5(chunk, tol):
-    """No collisions possible: x must follow x0 + gamma_dot y t exactly (mod L), velocities must
+    """No collisions possible: x must follow x0 + u(y) t exactly (mod L), velocities must
     not change, the LE offset stays in [0, L). One long epoch loses clock precision (~1e-7 at
     t = 1e5), chunked epochs do not."""
     _check_free_stream(in_child(_free_stream, strain=1e5, chunk=chunk), 1e5, tol)

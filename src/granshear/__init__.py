@@ -25,7 +25,9 @@ name          symbol                   unit
 
 The paper writes η* = η d²/(m v_c²), which is not dimensionless; η d²/(m v_c) is, and is used here.
 Flow is along x, the velocity gradient along y, vorticity along z: u = γ̇ y e_x, and the peculiar
-velocity is V = v − γ̇ y e_x.
+velocity is V = v − γ̇ y e_x. In the MD box (y in [0, L)) y is measured from the mid-plane,
+u = γ̇ (y − L/2) e_x: the frame in which the box has no mean flow (fewer cell crossings; the
+physics is Galilean invariant).
 
 Modules
 -------

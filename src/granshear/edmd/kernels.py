@@ -71,6 +71,13 @@ NEAR_MIN_NC = 6       # interior fast path only if raw differences within 3 cell
 PADB = 1024           # cells per side must stay below this (pad_set packs 3 coordinates in 10 bits)
 KC = 4                # int32 per cell record: count + 3 members (see the module docstring)
 
+# The lab frame: the flow is u = gd (y - FRAME L) e_x for y in [0, L), at rest on the mid-plane.
+# The physics does not depend on it (Galilean invariance; the images move at +-gd L relative to
+# the box either way), the cost does: with u = gd y the box streams at gd L / 2 on average, and
+# at the Grad T of the benchmark case (gd L = 1.2 sqrt(T) at N = 10^4) that made 5 % more cell
+# crossings in x than the centred flow (measured: 11.9 vs 11.3 crossings per collision).
+FRAME = 0.5
+
 COLLAPSE_DT = 1e-10   # two collisions of a particle closer than this (time units d/v_c) ...
 COLLAPSE_N = 100      # ... this many times in a row = inelastic collapse
 COLLAPSE_VN = 1e-12   # an impact speed this small counts COLLAPSE_N/5 (P ~ 1e-24/T legitimately)
@@ -660,15 +667,18 @@ def scan_two(i, k, t, delta, pos, cells, link, tcol, pcol, ccol, count, key, cqi
 
 # --------------------------------------------------------------------------- streaming
 @njit(cache=True, inline="always", _nrt=False)
-def stream(i, t, pos, vel, tloc, gd, acc):
-    """Move particle i to time t; add its exact kinetic-stress integrals m int V_a V_b dt to acc."""
+def stream(i, t, pos, vel, tloc, gd, yc, acc):
+    """Move particle i to time t; add its exact kinetic-stress integrals m int V_a V_b dt to acc.
+
+    Peculiar velocity V = v - gd (y - yc) e_x: the lab frame is the one in which the mid-plane
+    yc = L/2 is at rest (see FRAME below)."""
     dt = t - pos[U(i), 6]
     if dt == 0.0:
         return
     vx = pos[U(i), 3]
     vy = pos[U(i), 4]
     vz = pos[U(i), 5]
-    Vx0 = vx - gd * pos[U(i), 1]        # peculiar V_x at the start; V_x(s) = Vx0 - gd vy s
+    Vx0 = vx - gd * (pos[U(i), 1] - yc)   # peculiar V_x at the start; V_x(s) = Vx0 - gd vy s
     dt2 = dt * dt
     acc[A_KXX] += Vx0 * Vx0 * dt - gd * Vx0 * vy * dt2 + gd * gd * vy * vy * dt2 * dt / 3.0
     acc[A_KXY] += vy * (Vx0 * dt - 0.5 * gd * vy * dt2)
@@ -708,6 +718,7 @@ def run_events(pos, vel, tloc, cells, link, tcol, pcol, ccol, tcell, count,
     ell = fp[F_ELL]
     gd = fp[F_GD]
     gdL = fp[F_GDL]
+    yc = FRAME * L
     e1 = fp[F_E1]
     e2 = fp[F_E2]
     vc = fp[F_VC]
@@ -760,7 +771,7 @@ def run_events(pos, vel, tloc, cells, link, tcol, pcol, ccol, tcell, count,
             # ---------------- cell crossing (and Lees–Edwards re-imaging at the y edges)
             i = e
             acc[A_NCROSS] += 1.0
-            stream(i, t, pos, vel, tloc, gd, acc)
+            stream(i, t, pos, vel, tloc, gd, yc, acc)
             cx, cy, cz, d = pad_cell(i, pos)
             c_old = cx + nc * (cy + nc * cz)
             ax = d >> 1                      # axis of the move, and its sign
@@ -848,8 +859,8 @@ def run_events(pos, vel, tloc, cells, link, tcol, pcol, ccol, tcell, count,
             key[U(i)] = min(tcol[U(i)], tcell[U(i)])
             cq_update(i, key, cqi, cqf, ci)
             continue
-        stream(i, t, pos, vel, tloc, gd, acc)
-        stream(k, t, pos, vel, tloc, gd, acc)
+        stream(i, t, pos, vel, tloc, gd, yc, acc)
+        stream(k, t, pos, vel, tloc, gd, yc, acc)
         le_image(i, k, delta, pos, vel, L, gdL, img)
         rx = img[0]
         ry = img[1]
@@ -1027,10 +1038,10 @@ def predict_all(pos, vel, tloc, cells, link, tcol, pcol, ccol, tcell, count,
 
 
 @njit(cache=True, _nrt=False)
-def sync_all(pos, vel, tloc, gd, acc, t):
+def sync_all(pos, vel, tloc, gd, L, acc, t):
     """Stream every particle to time t."""
     for i in range(pos.shape[0]):
-        stream(i, t, pos, vel, tloc, gd, acc)
+        stream(i, t, pos, vel, tloc, gd, FRAME * L, acc)
 
 
 @njit(cache=True, _nrt=False)
@@ -1133,7 +1144,8 @@ def insert_random(cand, L, pos, n_have, min_dist):
 
 @njit(cache=True, _nrt=False)
 def y_profile(pos, vel, gd, L, nbins, counts, vxsum):
-    """Histogram of particles and of the peculiar V_x along y (all particles at the same time)."""
+    """Histogram of particles and of the peculiar V_x = v_x - gd (y - L/2) along y (all particles
+    at the same time)."""
     for i in range(pos.shape[0]):
         y = pos[i, 1]
         y -= L * math.floor(y / L)
@@ -1141,18 +1153,18 @@ def y_profile(pos, vel, gd, L, nbins, counts, vxsum):
         if b >= nbins:
             b = nbins - 1
         counts[b] += 1.0
-        vxsum[b] += vel[i, 0] - gd * y
+        vxsum[b] += vel[i, 0] - gd * (y - FRAME * L)
 
 
 @njit(cache=True, _nrt=False)
 def peculiar_temperature(pos, gd, L):
-    """T = sum m V^2 / (3 N) with V = v - gd y e_x, y folded into [0, L) (all particles at the same
-    time). One pass, no copies: System.chunk_dt needs T once per chunk, and the numpy form
+    """T = sum m V^2 / (3 N) with V = v - gd (y - L/2) e_x, y folded into [0, L) (all particles at
+    the same time). One pass, no copies: System.chunk_dt needs T once per chunk, and the numpy form
     (System.temperature) cost ~0.35 ms at N = 10^4, 3 % of a chunk."""
     s = 0.0
     for i in range(pos.shape[0]):
         y = pos[i, 1]
         y -= L * math.floor(y / L)
-        vx = pos[i, 3] - gd * y
+        vx = pos[i, 3] - gd * (y - FRAME * L)
         s += vx * vx + pos[i, 4] * pos[i, 4] + pos[i, 5] * pos[i, 5]
     return s / (3.0 * pos.shape[0])

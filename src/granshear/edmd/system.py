@@ -66,7 +66,9 @@ class System:
     seed             : seed of the numpy Generator (positions, then velocities)
     cell_size        : target cell side in d (nc = floor(L / cell_size) cells per side, >= 5)
     strain           : initial strain as float, or (periods:int, fraction:float)
-    positions, velocities : optional explicit state (lab-frame velocities); skips the random set-up
+    positions, velocities : optional explicit state (lab-frame velocities: the frame in which the
+                     mid-plane y = L/2 is at rest, peculiar V = v - gamma_dot (y - L/2) e_x);
+                     skips the random set-up
     log_collisions   : capacity of the collision log (t, i, k, v_n), 0 = off
     """
 
@@ -128,7 +130,7 @@ class System:
             T0 = float(np.sum(V * V)) / (3.0 * N)
             V *= math.sqrt(float(T_init) / T0)
             vel = V.copy()
-            vel[:, 0] += self.gamma_dot * pos[:, 1]
+            vel[:, 0] += self.gamma_dot * (pos[:, 1] - K.FRAME * L)   # flow at rest mid-box
         else:
             vel = np.array(velocities, dtype=np.float64).reshape(N, 3)
         # one row of 8 doubles per particle (x y z vx vy vz t pad): one cache line per particle
@@ -229,7 +231,7 @@ class System:
         if t is None:
             t = float(self.fp[K.F_TNOW])
             t = max(t, float(self.tloc.max()))
-        K.sync_all(self.R, self.R, self.R, self.gamma_dot, self.acc, t)
+        K.sync_all(self.R, self.R, self.R, self.gamma_dot, self.L, self.acc, t)
         K.rebase(self.R, self.tcol, self.tcell, self.key, self.lastt, t)
         f = self.fp[K.F_F0] + self.gamma_dot * t
         fl = math.floor(f)
@@ -331,11 +333,12 @@ class System:
         return self.vel.copy()
 
     def peculiar_velocities(self) -> np.ndarray:
-        """V = v - gamma_dot * y e_x with y folded into [0, L)."""
+        """V = v - gamma_dot * (y - L/2) e_x with y folded into [0, L) (the lab frame has the
+        mid-plane at rest, kernels.FRAME)."""
         self._check_synced()
         y = self.pos[:, 1] - self.L * np.floor(self.pos[:, 1] / self.L)
         V = self.vel.copy()
-        V[:, 0] -= self.gamma_dot * y
+        V[:, 0] -= self.gamma_dot * (y - K.FRAME * self.L)
         return V
 
     def temperature(self) -> float:

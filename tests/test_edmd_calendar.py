@@ -373,7 +373,7 @@ def test_check_fails_on_corruption():
     case(lambda k, a, b, c: c.__setitem__((C.LOC, eb), C.OVF))          # lost from its bucket
     case(lambda k, a, b, c: c.__setitem__((C.LOC, eb), C.TREE))
     case(lambda k, a, b, c: c.__setitem__((C.NX, eb), eb2))             # broken link
-    case(lambda k, a, b, c: c.__setitem__((C.PV, eb), eb2))
+    case(lambda k, a, b, c: c.__setitem__((C.NX, M + c[C.LOC, eb]), a[C.I_NIL]))  # bucket lost
     case(lambda k, a, b, c: b.__setitem__(C.CK, b[C.CK] + 1e-3))        # key copy
     case(lambda k, a, b, c: a.__setitem__(C.I_TOP, (e_top + 1) % M))    # wrong top
     case(lambda k, a, b, c: a.__setitem__(C.I_NT, a[C.I_NT] + 1))

@@ -2,8 +2,8 @@
 
 After R. Paul, J. Comput. Phys. 221, 615 (2007): time is cut into ``nb`` buckets of width ``w``
 from ``origin`` (one "year" of length nb*w). Only the bucket being worked on is kept ordered;
-every later bucket is an unsorted doubly linked list, so moving a popped entry to its new time is
-O(1) (a handful of stores) instead of a sift through log4(M) heap levels.
+every later bucket is an unsorted singly linked list, so moving a popped entry to its new time is
+O(1) (two stores) instead of a sift through log4(M) heap levels.
 
 Entries e = 0..M-1 (particles 0..N-1 and the global event N). ``key[e]`` is owned by the caller
 and always holds the entry's key; the queue only reads it (``key`` may be longer than M). Each
@@ -13,9 +13,13 @@ entry is in exactly one of three places, ``ci[LOC, e]``:
   kept sorted by (key, id) in descending order in ``ci[CS, 0:nt]`` with copies of the keys in
   ``cqf[CK:CK+nt]``: the minimum is the last one, so removing it (the usual update) is O(1).
   Its id is also kept in ``cqi[I_TOP]``: the peek is one load, like ``heap[0]``.
-- a bucket b > cur: an unsorted doubly linked list. Nodes 0..M-1 are the entries, node M + b is
-  the head of bucket b, node nil = M + nb ends every list (a dummy, so unlink/link need no
-  branch): ``ci[NX, node]`` next, ``ci[PV, node]`` previous.
+- a bucket b > cur: an unsorted singly linked list. Nodes 0..M-1 are the entries, node M + b is
+  the head of bucket b, node nil = M + nb ends every list: ``ci[NX, node]`` next. Only entries
+  that leave a bucket before it comes up (a collision partner, a partner whose prediction got
+  earlier: ~2 per collision, ~0.15 per event) walk their bucket to find the predecessor (a few
+  nodes); the popped entry, the usual update, needs no unlink. A doubly linked list made every
+  insertion store into the old head's node too (a random cache line per event) and its
+  back links were 1/3 of the queue's memory.
 - ``OVF`` (-2): beyond the year (including +inf). Not linked at all: overflow entries are only
   looked at by a rebuild, which scans key[0:M] sequentially.
 
@@ -49,7 +53,7 @@ argmin of all-inf); the first finite key rebuilds it.
 
 Arrays (made by :func:`cq_alloc`; pass them as ``cqi, cqf, ci``):
 ``cqi`` int64[16] scalars (I_*); ``cqf`` float64[CK + M]: scalars (F_*) then the current set's key
-copies; ``ci`` int32[4, M + nb + 1]: rows NX, PV (links, per node), LOC (per entry), CS (current
+copies; ``ci`` int32[3, M + nb + 1]: rows NX (links, per node), LOC (per entry), CS (current
 set ids). Keys must not be NaN or -inf. Helpers that take arrays are compiled with _nrt=False (see
 kernels.py): call them from a kernel, not inlined into one (inlining into an NRT function brings
 the reference counting back on the inner calls).
@@ -65,7 +69,7 @@ INF = np.inf
 U = np.uint64          # unsigned indices: no negative-index wraparound code on every access
 
 # ci rows
-NX, PV, LOC, CS = 0, 1, 2, 3
+NX, LOC, CS = 0, 1, 2
 # ci[LOC, e] values besides bucket indices
 TREE, OVF = -1, -2
 # cqi indices
@@ -107,9 +111,8 @@ def cq_alloc(M, buckets_per_entry=2.0, target=6.0):
     cqf[F_W] = 1.0
     cqf[F_INVW] = 1.0
     cqf[CK:] = INF
-    ci = np.empty((4, nil + 1), np.int32)
+    ci = np.empty((3, nil + 1), np.int32)
     ci[NX] = nil
-    ci[PV] = nil
     ci[LOC] = OVF
     ci[CS] = 0
     return cqi, cqf, ci
@@ -158,10 +161,7 @@ def _place(e, k, cqi, cqf, ci):
             ci[LOC, U(e)] = TREE
         else:
             hb = cqi[I_M] + b
-            h = ci[NX, U(hb)]
-            ci[NX, U(e)] = h
-            ci[PV, U(e)] = hb
-            ci[PV, U(h)] = e          # h may be nil: the dummy node absorbs it
+            ci[NX, U(e)] = ci[NX, U(hb)]
             ci[NX, U(hb)] = e
             ci[LOC, U(e)] = b
     else:
@@ -365,10 +365,10 @@ def cq_update_inline(e, key, cqi, cqf, ci):
             _cs_remove(e, nt + 1, cqf, ci)
         cqi[I_NT] = nt
     elif le >= 0:
-        n = ci[NX, U(e)]
-        p = ci[PV, U(e)]
-        ci[NX, U(p)] = n
-        ci[PV, U(n)] = p
+        p = cqi[I_M] + le                  # walk bucket le from its head to e's predecessor
+        while ci[NX, U(p)] != e:
+            p = ci[NX, U(p)]
+        ci[NX, U(p)] = ci[NX, U(e)]
     _place(e, key[e], cqi, cqf, ci)
     nt = cqi[I_NT]
     if nt == 0 or nt > cqi[I_CAP]:
@@ -410,7 +410,7 @@ def cq_check(key, cqi, cqf, ci):
     org = cqf[F_ORG]
     invw = cqf[F_INVW]
     nbf = cqf[F_NBF]
-    if (nbf != float(nb) or nil != M + nb or ci.shape[0] != 4 or ci.shape[1] != nil + 1
+    if (nbf != float(nb) or nil != M + nb or ci.shape[0] != 3 or ci.shape[1] != nil + 1
             or cqf.shape[0] != CK + M or key.shape[0] < M):
         return False
     if nt < 0 or nt > M or cur < 0 or cur > nb or ci[NX, U(nil)] != nil:
@@ -450,17 +450,15 @@ def cq_check(key, cqi, cqf, ci):
             if e != nil:
                 return False
             continue
-        prev = hb
         while e != nil:
             if e < 0 or e >= M or nlinked >= M:
                 return False
-            if ci[LOC, U(e)] != b or ci[PV, U(e)] != prev:
+            if ci[LOC, U(e)] != b:
                 return False
             d = (key[e] - org) * invw
             if not (d < nbf) or int(max(d, 0.0)) != b:
                 return False
             nlinked += 1
-            prev = e
             e = ci[NX, U(e)]
     # every entry accounted for exactly once; overflow entries really beyond the year
     ntree = 0

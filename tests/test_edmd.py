@@ -360,11 +360,40 @@ def test_packed_cell_coordinates_follow_the_cells():
     p = s.R[:, 7].astype(np.int64)
     cx, cy, cz, d = p & 1023, (p >> 10) & 1023, (p >> 20) & 1023, (p >> 30) - 1
     nc = s.nc
-    np.testing.assert_array_equal(cx + nc * (cy + nc * cz), s.cell)
+    # filed under: every particle is a member of the record of the cell its row names (the
+    # engine keeps no other cell index; System.cell decodes the same rows)
+    c = cx + nc * (cy + nc * cz)
+    KC, ov = K.KC, K.KC * nc ** 3
+    for i in range(s.N):
+        b = int(c[i]) * KC
+        members = list(s.cells[b + 1:b + 1 + min(int(s.cells[b]), KC - 1)])
+        k = int(s.cells[ov + c[i]])
+        while k >= 0:
+            members.append(k)
+            k = int(s.link[k])
+        assert i in members
+    np.testing.assert_array_equal(c, s.cell)
     x = s.positions()
     for a, ca in enumerate((cx, cy, cz)):
         assert np.all(x[:, a] >= ca * s.ell - 1e-9) and np.all(x[:, a] <= (ca + 1) * s.ell + 1e-9)
     assert set(np.unique(d)) <= set(range(6))
+
+
+@pytest.mark.slow
+def test_int32_cell_records_give_the_int16_trajectory():
+    """Cell records are int16 while the ids fit and int32 beyond (N > 32767): the kernels compile
+    for both, and a run with the records widened to int32 is the int16 run bit for bit (the
+    int32 path, otherwise only taken at N > 32767, is exercised at a testable size)."""
+    assert K.cell_dtype(32767) == np.int16 and K.cell_dtype(32768) == np.int32
+    kw = dict(gamma_dot=0.3, e1=0.8, e2=0.95, T_init=1.0, seed=7, phi=0.05)
+    a, b = System(600, **kw), System(600, **kw)
+    assert a.cells.dtype == np.int16
+    b.cells = b.cells.astype(np.int32)
+    for s in (a, b):
+        s.run(n_collisions=20000)
+    assert b.cells.dtype == np.int32 and b.check_calendar()
+    np.testing.assert_array_equal(a.R, b.R)
+    np.testing.assert_array_equal(a.cells, b.cells)
 
 
 def test_peculiar_temperature_kernel_equals_numpy_form():

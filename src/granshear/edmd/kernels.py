@@ -671,7 +671,7 @@ def stream(i, t, pos, vel, tloc, gd, yc, acc):
     """Move particle i to time t; add its exact kinetic-stress integrals m int V_a V_b dt to acc.
 
     Peculiar velocity V = v - gd (y - yc) e_x: the lab frame is the one in which the mid-plane
-    yc = L/2 is at rest (see FRAME below)."""
+    yc = L/2 is at rest (FRAME)."""
     dt = t - pos[U(i), 6]
     if dt == 0.0:
         return

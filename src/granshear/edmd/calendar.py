@@ -366,9 +366,11 @@ def cq_update_inline(e, key, cqi, cqf, ci):
         cqi[I_NT] = nt
     elif le >= 0:
         p = cqi[I_M] + le                  # walk bucket le from its head to e's predecessor
-        while ci[NX, U(p)] != e:
+        nil = cqi[I_NIL]
+        while (ci[NX, U(p)] != e) & (p != nil):   # (nil ends the walk: never a hang)
             p = ci[NX, U(p)]
-        ci[NX, U(p)] = ci[NX, U(e)]
+        if p != nil:
+            ci[NX, U(p)] = ci[NX, U(e)]
     _place(e, key[e], cqi, cqf, ci)
     nt = cqi[I_NT]
     if nt == 0 or nt > cqi[I_CAP]:

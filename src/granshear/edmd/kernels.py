@@ -10,7 +10,8 @@ pos[N,8]            one cache line per particle: x, y, z (at the particle's own 
                     next crossing packed into one exact integer (pad_set / pad_cell). (The
                     ``vel`` and ``tloc`` arguments of the kernels are the same array, kept in the
                     signatures for readability.)
-cells, link         cell contents as records of KC = 4 int32 (16 bytes, four cells per cache line):
+cells, link         cell contents as records of KC = 4 integers (int16 while N <= 32767: 8 bytes,
+                    eight cells per cache line; int32 beyond, see cell_dtype):
                     cells[c*KC] = n, the number of particles in cell c (flat index
                     c = cx + nc*(cy + nc*cz), from the coordinates in pos[:, 7]), cells[c*KC + 1 :
                     c*KC + 1 + min(n, 3)] its first 3 members, the rest (n > 3: 0.2 % of cells
@@ -69,7 +70,7 @@ ST_TSTOP, ST_MAXCOLL, ST_MAXEVENTS, ST_COLLAPSE, ST_COINCIDENT = 0, 1, 2, -1, -2
 OFF_ALL, OFF_FACE, OFF_UNION, N_OFFS = 0, 27, 81, 81 + 27 * 20   # see neighbour_offsets
 NEAR_MIN_NC = 6       # interior fast path only if raw differences within 3 cells are < L/2
 PADB = 1024           # cells per side must stay below this (pad_set packs 3 coordinates in 10 bits)
-KC = 4                # int32 per cell record: count + 3 members (see the module docstring)
+KC = 4                # integers per cell record: count + 3 members (see the module docstring)
 
 # The lab frame: the flow is u = gd (y - FRAME L) e_x for y in [0, L), at rest on the mid-plane.
 # The physics does not depend on it (Galilean invariance; the images move at +-gd L relative to
@@ -276,7 +277,7 @@ def cell_dtype(N):
 
 @njit(cache=True, inline="always", _nrt=False)
 def overflow_slot(cells, c):
-    """Index in ``cells`` of cell c's overflow-list head (after the nc^3 records of KC int32)."""
+    """Index in ``cells`` of cell c's overflow-list head (after the nc^3 records of KC entries)."""
     return cells.shape[0] - cells.shape[0] // (KC + 1) + c
 
 

@@ -140,7 +140,7 @@ class System:
         self.pos = self.R[:, 0:3]       # views
         self.vel = self.R[:, 3:6]
         self.tloc = self.R[:, 6]
-        # cell contents: records of K.KC int32 + overflow heads; overflow links
+        # cell contents: records of K.KC integers + overflow heads (self.cells); overflow links
         self.link = np.zeros(N, np.int32)
         self._cand = np.zeros(N + 8, np.int32)   # scratch of the scans: candidates, times
         self._tb = np.zeros((8, N + 8))

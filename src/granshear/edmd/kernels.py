@@ -260,6 +260,17 @@ def pad_cell(i, pos):
     return p & (PADB - 1), (p >> 10) & (PADB - 1), (p >> 20) & (PADB - 1), (p >> 30) - 1
 
 
+@njit(cache=True)
+def cell_indices(pos, nc):
+    """Flat cell index cx + nc (cy + nc cz) of every particle, decoded from pos[:, 7] (pad_cell):
+    the engine keeps no separate cell array."""
+    out = np.empty(pos.shape[0], np.int32)
+    for i in range(pos.shape[0]):
+        cx, cy, cz, _ = pad_cell(i, pos)
+        out[i] = cx + nc * (cy + nc * cz)
+    return out
+
+
 @njit(cache=True, inline="always", _nrt=False)
 def pad_set(i, cx, cy, cz, d, pos):
     """Store i's cell coordinates and next crossing direction d (-1: none) in pos[i, 7], an exact
@@ -425,17 +436,29 @@ def gather_new(cx, cy, cz, d, nc, j, buf):
 
 
 @njit(cache=True, inline="always", _nrt=False)
+def contact_time(t, dx, dy, dz, dvx, dvy, dvz):
+    """t + the time to contact of a pair at relative position dr and velocity dv (inf if none),
+    without a branch: the root c / (sqrt(disc) - b) (citardauq), clamped at 0 for an overlapping
+    approaching pair, is computed for every pair and the approach/miss test selects it (0/0 for a
+    pair at rest, or a particle against itself, gives a NaN that the select discards; callers
+    compile with error_model="numpy"). The one formula of contact_times and near_times."""
+    b = dx * dvx + dy * dvy + dz * dvz
+    c = dx * dx + dy * dy + dz * dz - 1.0
+    a = dvx * dvx + dvy * dvy + dvz * dvz
+    disc = b * b - a * c
+    r = max(c / (math.sqrt(max(disc, 0.0)) - b), 0.0)
+    return t + r if ((b < 0.0) & (disc >= 0.0)) else INF
+
+
+@njit(cache=True, inline="always", _nrt=False)
 def contact_times(i, m, cand, t, delta, pos, L, gdL, tb, row):
     """tb[row, q] = next contact time of i and cand[q] (inf if none).
 
     Two loops: the first only loads (each candidate's relative position at t and relative
     velocity into the staging rows tb[0:6], independent loads that overlap), the second only
-    computes, without a branch (selects for the Lees–Edwards image, the periodic wrap and the
-    approach/miss test; the root is c / (sqrt(disc) - b), citardauq, clamped at 0 for an
-    overlapping approaching pair). Same numbers as pair_time (tested); measured 13 % faster per
-    face scan than one loop with its branches. The root is computed for every pair, so callers
-    use error_model="numpy": 0/0 (a pair at rest relative to i, or i itself) gives NaN, which the
-    final select discards, instead of raising.
+    computes, without a branch (selects for the Lees–Edwards image and the periodic wrap, then
+    contact_time). Same numbers as pair_time (tested); measured 13 % faster per face scan than
+    one loop with its branches.
     """
     dti = t - pos[i, 6]
     vxi = pos[i, 3]
@@ -468,12 +491,7 @@ def contact_times(i, m, cand, t, delta, pos, L, gdL, tb, row):
         dx -= L * ((dx > half) * 1.0 - (dx < -half) * 1.0)
         dx -= L * ((dx > half) * 1.0 - (dx < -half) * 1.0)
         dz -= L * ((dz > half) * 1.0 - (dz < -half) * 1.0)
-        b = dx * dvx + dy * dvy + dz * dvz
-        c = dx * dx + dy * dy + dz * dz - 1.0
-        a = dvx * dvx + dvy * dvy + dvz * dvz
-        disc = b * b - a * c
-        r = max(c / (math.sqrt(max(disc, 0.0)) - b), 0.0)
-        tb[row, q] = t + r if ((b < 0.0) & (disc >= 0.0)) else INF
+        tb[row, q] = contact_time(t, dx, dy, dz, dvx, dvy, dvz)
 
 
 @njit(cache=True, inline="always", _nrt=False)
@@ -512,12 +530,7 @@ def near_times(i, m, t, pos, tb, row):
         dvx = tb[3, q] - vxi
         dvy = tb[4, q] - vyi
         dvz = tb[5, q] - vzi
-        b = dx * dvx + dy * dvy + dz * dvz
-        c = dx * dx + dy * dy + dz * dz - 1.0
-        a = dvx * dvx + dvy * dvy + dvz * dvz
-        disc = b * b - a * c
-        r = max(c / (math.sqrt(max(disc, 0.0)) - b), 0.0)
-        tb[row, q] = t + r if ((b < 0.0) & (disc >= 0.0)) else INF
+        tb[row, q] = contact_time(t, dx, dy, dz, dvx, dvy, dvz)
 
 
 @njit(cache=True, inline="always", _nrt=False)

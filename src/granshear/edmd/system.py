@@ -315,9 +315,7 @@ class System:
     def cell(self) -> np.ndarray:
         """Flat cell index cx + nc (cy + nc cz) of every particle, from the coordinates packed in
         the state row (the engine keeps no separate cell array)."""
-        p = self.R[:, 7].astype(np.int64)
-        m = K.PADB - 1
-        return ((p & m) + self.nc * (((p >> 10) & m) + self.nc * ((p >> 20) & m))).astype(np.int32)
+        return K.cell_indices(self.R, self.nc)
 
     def _check_synced(self):
         if not np.all(self.tloc == self.tloc[0]):

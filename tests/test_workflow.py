@@ -42,6 +42,7 @@ def job_counts(output: str) -> dict:
 @pytest.fixture
 def workdir(tmp_path):
     """A copy of the workflow and configs, so runs never touch the repository's results/."""
+    shutil.copy(ROOT / "Snakefile", tmp_path / "Snakefile")
     shutil.copytree(ROOT / "workflow", tmp_path / "workflow")
     shutil.copytree(ROOT / "config", tmp_path / "config")
     return tmp_path

@@ -1,6 +1,6 @@
 # Workflow profile used automatically by `snakemake` run from the repository root
-# (Snakemake picks up workflow/profiles/default next to workflow/Snakefile; disable with
-# `--workflow-profile none`). Command-line options override these.
+# (Snakemake looks for profiles/default in the working directory and beside the Snakefile; disable
+# with `--workflow-profile none`). Command-line options override these.
 cores: 2                  # the reference machine; `-j N` on the command line overrides
 keep-going: true          # one failed simulation does not stop the independent ones
 rerun-incomplete: true    # a job killed mid-run is redone (its outputs are atomic anyway)

@@ -3,8 +3,13 @@
 #   snakemake -j2                              # all figures, config/config.yaml
 #   snakemake -j2 --configfile config/ci.yaml  # same rules, reduced grids (CI)
 #   snakemake -j2 --config simulate=false      # theory curves only
+#   snakemake --report results/report.html     # the figures with captions and provenance, one file
 #
-# Data flow: config -> rules/theory.smk | rules/md.smk -> tidy CSV tables -> rules/figures.smk.
+# Run from the repository root: Snakemake takes this file and applies the workflow profile in
+# profiles/default/ beside it (2 cores, keep-going, rerun-incomplete). Rules, scripts and report
+# captions are under workflow/ (workflow/README.md says which rule and script make each figure).
+#
+# Data flow: config -> workflow/rules/theory.smk | md.smk -> tidy CSV tables -> figures.smk.
 import os
 from pathlib import Path
 
@@ -21,10 +26,11 @@ configfile: "config/config.yaml"
 gcfg.coerce_cli_values(config)  # --config simulate=false gives the string 'false'
 # Readable messages first (each bad key with its allowed range), then Snakemake's own validation,
 # which also fills in the schema's defaults.
-gcfg.check_config(config, Path(workflow.basedir) / ".." / "config" / "schema.yaml")
-validate(config, "../config/schema.yaml")
+SCHEMA = Path(workflow.basedir) / "config" / "schema.yaml"
+gcfg.check_config(config, SCHEMA)
+validate(config, SCHEMA)
 
-# One numba JIT cache shared by all jobs (see rules/md.smk, rule warmup_numba), in a subdirectory
+# One numba JIT cache shared by all jobs (see workflow/rules/md.smk, rule warmup_numba), in a subdirectory
 # named by a hash of the package's sources: numba keys a cached kernel on its own file only, so a
 # kernel that inlines code from another module (run_events inlines the calendar queue) would
 # otherwise be loaded stale, as wrong machine code, after an edit of that module.
@@ -32,10 +38,10 @@ os.environ.update(NUMBA_CACHE_DIR=str(Path(config["numba_cache_dir"]).resolve()
                                       / gcfg.source_digest()))
 
 
-include: "rules/common.smk"
-include: "rules/theory.smk"
-include: "rules/md.smk"
-include: "rules/figures.smk"
+include: "workflow/rules/common.smk"
+include: "workflow/rules/theory.smk"
+include: "workflow/rules/md.smk"
+include: "workflow/rules/figures.smk"
 
 
 # Cheap joins and plots run in the main Snakemake process, not as cluster jobs.

@@ -1,14 +1,53 @@
 """Check a pipeline run: the four figures exist (PDF and PNG, non-empty) and every table is finite.
 
-Usage: python .ci/check_outputs.py RESULTS_DIR
+Usage: python .ci/check_outputs.py RESULTS_DIR [--report REPORT]
+
+With --report, also check the file written by `snakemake --report REPORT`: an .html report is one
+self-contained page with every result embedded as a base64 data URI, a .zip report holds the
+files themselves; either must contain Figs. 1-4, byte for byte the PNGs under RESULTS_DIR/figures.
 """
+import argparse
+import base64
+import re
 import sys
+import zipfile
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-root = Path(sys.argv[1] if len(sys.argv) > 1 else "results")
+FIGURES = [f"fig{k}.png" for k in range(1, 5)]
+# how Snakemake's HTML reporter embeds a result: data:<mime>;charset=<enc>;filename=<name>;base64,...
+DATA_URI = re.compile(r"data:image/png;charset=[^;\"]*;filename=([^;\"]+);base64,([A-Za-z0-9+/=]+)")
+
+
+def report_problems(report: Path, figures: Path) -> list:
+    """What is wrong with the report: a missing figure, or one that differs from the pipeline's."""
+    if not report.is_file():
+        return [f"no report file {report}"]
+    embedded = {}
+    if report.suffix == ".zip":
+        with zipfile.ZipFile(report) as z:
+            for name in z.namelist():
+                embedded.setdefault(Path(name).name, []).append(z.read(name))
+    else:
+        for m in DATA_URI.finditer(report.read_text(encoding="utf-8")):
+            embedded.setdefault(m.group(1), []).append(base64.b64decode(m.group(2)))
+    out = []
+    for name in FIGURES:
+        want = (figures / name).read_bytes() if (figures / name).is_file() else None
+        if name not in embedded:
+            out.append(f"{report}: {name} is not in the report")
+        elif want is not None and want not in embedded[name]:
+            out.append(f"{report}: the {name} it holds is not {figures / name}")
+    return out
+
+
+ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+ap.add_argument("results", nargs="?", default="results", type=Path)
+ap.add_argument("--report", type=Path, help="report written by snakemake --report")
+args = ap.parse_args()
+root = args.results
 problems = []
 for k in range(1, 5):
     for ext in ("pdf", "png"):
@@ -36,6 +75,9 @@ for t in tables:
     if not (t.with_name(t.name + ".meta.json")).is_file():
         problems.append(f"{t}: no provenance file {t.name}.meta.json")
 print(f"checked {len(tables)} tables and 8 figure files under {root}")
+if args.report:
+    problems += report_problems(args.report, root / "figures")
+    print(f"checked that {args.report} holds {', '.join(FIGURES)}")
 if problems:
     print("\n".join(problems))
     sys.exit(1)

@@ -37,8 +37,8 @@ fig4:                     # phase diagram in (e1, e2)
 # Simulations overlaid on Figs. 1 and 2. One job per (engine, e1, e2, gamma_dot*, branch, seed).
 # branches: 'unique' starts from Grad's single steady state; 'lower'/'upper' start from the lowest /
 # highest theoretical root (outside the window: from the e1 / e2 Bagnold temperature) to look for
-# hysteresis. Sizes: the whole default run takes 19.5 min on 2 cores with every MD error bar
-# below 2 % (README); cheaper/more precise settings: config/presets/ and the README's trade tables.
+# hysteresis. Sizes: the whole default run takes ~15 min on 2 cores with every MD error bar
+# below 2 % (README); cheaper/more precise settings: config/presets/, docs/speed_accuracy.md.
 md:
   fig1:
     engine: edmd

@@ -1,4 +1,4 @@
-# Preset "draft": every figure in about a minute on 2 cores, simulation symbols to ~5 %.
+# Preset "draft": every figure in about 3 minutes on 2 cores, simulation symbols to ~5 %.
 # Figs. 1-2 take their symbols from DSMC (the Boltzmann limit: no finite-density effects, see
 # README) instead of MD; the comparison figure uses short runs of both engines; theory unchanged.
 # Sizes from benchmarks/bench_dsmc.py and bench_trade_md.py (cheapest settings for 5 %).

@@ -108,3 +108,32 @@ def test_bad_input():
         ss.fold_points(0.8, 1.5)
     with pytest.raises(ValueError, match="elastic"):
         ss.fold_points(1.0, 1.0)
+
+
+def test_layers_read_bottom_up():
+    """restitution -> theory -> sshape: no module imports one above it, at any depth of its code
+    (a local import inside a function counts), and importing the theory loads no sshape."""
+    import ast
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    import granshear
+
+    pkg = Path(granshear.__file__).parent
+    above = {"restitution": {"theory", "sshape", "dynamics"}, "theory": {"sshape", "dynamics"},
+             "sshape": {"dynamics"}}
+    for mod, forbidden in above.items():
+        tree = ast.parse((pkg / f"{mod}.py").read_text())
+        names = set()
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom):
+                names.add((node.module or "").split(".")[-1])
+                names.update(a.name for a in node.names)
+            elif isinstance(node, ast.Import):
+                names.update(a.name.split(".")[-1] for a in node.names)
+        assert not names & forbidden, (mod, names & forbidden)
+    out = subprocess.run([sys.executable, "-c", "import sys, granshear.theory; "
+                          "print(sorted(m for m in sys.modules if m.startswith('granshear')))"],
+                         capture_output=True, text=True, check=True).stdout
+    assert "granshear.sshape" not in out and "granshear.theory" in out

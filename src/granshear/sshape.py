@@ -7,13 +7,10 @@ is independent of φ: φ rescales γ̇ (∝ n) but moves no fold in T, and leave
 (e1, e2) unchanged. The φ argument is kept (and validated) so that γ̇* and η* of the folds are those
 of the requested density.
 
-How the folds are found (not by sign changes on a plot grid alone):
-1. s is evaluated on a log-T scan grid (``n_scan`` points over T ∈ [1e-4, 1e4]); every sign change
-   is refined by Brent's method to ``xtol`` in ln T;
-2. every local minimum of s on the scan grid with s < ``MIN_PROBE`` is refined by bounded Brent
-   minimisation, and if the refined minimum is negative its two roots are bracketed by the minimum
-   and the neighbouring grid points, and refined. This finds pairs of folds closer together than
-   the scan spacing, down to the cusp.
+Fold temperatures are root-found, not read off a plot grid, by :func:`granshear.theory.fold_log_T`
+(a log-T scan, Brent on every sign change of s, and bounded minimisation of s between scan points,
+so close pairs of folds are found down to the cusp); it lives in the theory because
+:func:`granshear.theory.temperatures_at` inverts γ̇(T) between the folds. This module builds on it.
 The phase boundary is where the minimum of s over T is zero (the two folds merge in a cusp); it is
 found by Brent's method on e2 at fixed e1.
 """
@@ -25,12 +22,9 @@ import numpy as np
 import pandas as pd
 from scipy import optimize
 
-from .theory import SteadyState, check_pair, check_phi, dlog_gamma_dot_dlog_T, steady_state
-
-SCAN_LOG_T = (np.log(1e-4), np.log(1e4))
-N_SCAN = 161
-MIN_PROBE = 0.3  # s minima below this on the scan grid are refined (s = 1/2 far from the step)
-XTOL_LOG_T = 1e-13
+from .theory import (MIN_PROBE, N_SCAN, SCAN_LOG_T, XTOL_LOG_T, SteadyState, check_pair,  # noqa: F401
+                     check_phi, dlog_gamma_dot_dlog_T, fold_log_T, fold_temperatures,
+                     refine_slope_minimum, steady_state)
 
 
 @dataclass(frozen=True)
@@ -45,51 +39,11 @@ class Fold:
     kind: str
 
 
-def _s(e1, e2, u, v_c):
-    return float(dlog_gamma_dot_dlog_T(e1, e2, np.exp(u), v_c))
-
-
-def _min_s_near(e1, e2, u, s, i, v_c):
-    """Refine the local minimum of s around scan index i: (u_min, s_min)."""
-    lo, hi = u[max(i - 1, 0)], u[min(i + 1, len(u) - 1)]
-    res = optimize.minimize_scalar(lambda v: _s(e1, e2, v, v_c), bounds=(lo, hi),
-                                   method="bounded", options={"xatol": 1e-12})
-    if res.fun < s[i]:
-        return float(res.x), float(res.fun)
-    return float(u[i]), float(s[i])
-
-
-def fold_log_T(e1, e2, v_c=1.0, n_scan=N_SCAN, xtol=XTOL_LOG_T) -> list[float]:
-    """ln T of every fold point, sorted. Empty when γ̇(T) is monotonic."""
-    e1, e2 = check_pair(e1, e2)
-    if e1 == e2:
-        return []  # constant e: s ≡ 1/2 exactly
-    u = np.linspace(*SCAN_LOG_T, int(n_scan))
-    s = dlog_gamma_dot_dlog_T(e1, e2, np.exp(u), v_c)
-    f = lambda v: _s(e1, e2, v, v_c)  # noqa: E731
-    roots = []
-    for i in np.nonzero(np.sign(s[:-1]) * np.sign(s[1:]) < 0)[0]:
-        roots.append(optimize.brentq(f, u[i], u[i + 1], xtol=xtol, rtol=1e-15))
-    # pairs of roots hidden between two scan points: refine each interior local minimum
-    interior = np.nonzero((s[1:-1] <= s[:-2]) & (s[1:-1] <= s[2:]) & (s[1:-1] < MIN_PROBE))[0] + 1
-    for i in interior:
-        if s[i] < 0 or (s[i - 1] < 0) or (s[i + 1] < 0):
-            continue  # roots around it already bracketed by sign changes
-        um, sm = _min_s_near(e1, e2, u, s, i, v_c)
-        if sm < 0:
-            roots.append(optimize.brentq(f, u[i - 1], um, xtol=xtol, rtol=1e-15))
-            roots.append(optimize.brentq(f, um, u[i + 1], xtol=xtol, rtol=1e-15))
-    # the high-T end: with e2 = 1, γ̇ → 0 as T → ∞ (s → −1/2) and the scan may end negative
-    return sorted(roots)
-
-
 def fold_points(e1, e2, phi=0.01, v_c=1.0, n_scan=N_SCAN) -> list[Fold]:
     """Fold points ordered by T, each with (T*, γ̇*, η*, ΔT*); empty when there is no S-shape."""
-    check_phi(phi)
-    lt = fold_log_T(e1, e2, v_c, n_scan)
-    if not lt:
+    T = np.array(fold_temperatures(e1, e2, phi, v_c, n_scan))
+    if not T.size:
         return []
-    T = np.exp(np.array(lt))
     st = steady_state(e1, e2, T, phi, v_c)
     # kind from the sign of s just below the fold
     below = dlog_gamma_dot_dlog_T(e1, e2, T * np.exp(-1e-6), v_c)
@@ -140,7 +94,7 @@ def min_slope(e1, e2, v_c=1.0, n_scan=N_SCAN) -> float:
     i = int(np.argmin(s))
     if i == 0 or i == len(u) - 1:
         return float(s[i])
-    return _min_s_near(e1, e2, u, s, i, v_c)[1]
+    return refine_slope_minimum(e1, e2, u, s, i, v_c)[1]
 
 
 def critical_e2(e1, phi=0.01, v_c=1.0, xtol=1e-12):

@@ -15,6 +15,10 @@ The equations are those of the paper:
 - The steady state, Eq. (steady): γ̇ = ν √(3ζ / 2(ν−ζ)), ΔT = 3ζT/ν,
   P_xy = −(nT/ν) √(3ζ(ν−ζ)/2), η = nT(ν−ζ)/ν².
 - The Bagnold asymptotes of Eq. (Bagnold) for constant e.
+- The fold temperatures, roots of s = d ln γ̇/d ln T (:func:`fold_log_T`), and the inversion
+  γ̇ → T on each monotonic piece between them (:func:`temperatures_at`). :mod:`granshear.sshape`
+  builds the S-shape (fold points, window, branches, phase boundary) on these; this module imports
+  nothing above :mod:`granshear.restitution`.
 
 NOTES.md item 1: the paper's integral for Ω^(2) prints sin²θ cos²θ; the closed form corresponds
 to sin²θ cos³θ, which is what the quadrature test integrates.
@@ -248,6 +252,71 @@ def dlog_gamma_dot_dlog_T(e1, e2, T, v_c=1.0):
     return 0.5 - 0.5 * x * (r5 + 2.0 * dW / W - dD / D)
 
 
+# ----------------------------------------------------------------------------- fold temperatures
+# The roots of s(T) are needed here (to invert γ̇(T) piece by piece) and by granshear.sshape
+# (fold points, window, phase boundary), which builds on this module.
+SCAN_LOG_T = (np.log(1e-4), np.log(1e4))
+N_SCAN = 161
+MIN_PROBE = 0.3  # s minima below this on the scan grid are refined (s = 1/2 far from the step)
+XTOL_LOG_T = 1e-13
+
+
+def _s(e1, e2, u, v_c):
+    return float(dlog_gamma_dot_dlog_T(e1, e2, np.exp(u), v_c))
+
+
+def refine_slope_minimum(e1, e2, u, s, i, v_c):
+    """Refine the local minimum of s around index i of the ln T grid ``u`` (values ``s``) by
+    bounded Brent minimisation: (u_min, s_min)."""
+    lo, hi = u[max(i - 1, 0)], u[min(i + 1, len(u) - 1)]
+    res = optimize.minimize_scalar(lambda v: _s(e1, e2, v, v_c), bounds=(lo, hi),
+                                   method="bounded", options={"xatol": 1e-12})
+    if res.fun < s[i]:
+        return float(res.x), float(res.fun)
+    return float(u[i]), float(s[i])
+
+
+def fold_log_T(e1, e2, v_c=1.0, n_scan=N_SCAN, xtol=XTOL_LOG_T) -> list[float]:
+    """ln T of every fold point (root of s = d ln γ̇/d ln T), sorted; empty when γ̇(T) is
+    monotonic. Independent of φ and χ (both only rescale γ̇).
+
+    1. s is evaluated on a log-T scan grid (``n_scan`` points over T ∈ [1e-4, 1e4]); every sign
+       change is refined by Brent's method to ``xtol`` in ln T;
+    2. every local minimum of s on the scan grid with s < ``MIN_PROBE`` is refined by bounded
+       Brent minimisation, and if the refined minimum is negative its two roots are bracketed by
+       the minimum and the neighbouring grid points, and refined. This finds pairs of folds closer
+       together than the scan spacing, down to the cusp.
+    """
+    e1, e2 = check_pair(e1, e2)
+    if e1 == e2:
+        return []  # constant e: s ≡ 1/2 exactly
+    u = np.linspace(*SCAN_LOG_T, int(n_scan))
+    s = dlog_gamma_dot_dlog_T(e1, e2, np.exp(u), v_c)
+    f = lambda v: _s(e1, e2, v, v_c)  # noqa: E731
+    roots = []
+    for i in np.nonzero(np.sign(s[:-1]) * np.sign(s[1:]) < 0)[0]:
+        roots.append(optimize.brentq(f, u[i], u[i + 1], xtol=xtol, rtol=1e-15))
+    # pairs of roots hidden between two scan points: refine each interior local minimum
+    interior = np.nonzero((s[1:-1] <= s[:-2]) & (s[1:-1] <= s[2:]) & (s[1:-1] < MIN_PROBE))[0] + 1
+    for i in interior:
+        if s[i] < 0 or (s[i - 1] < 0) or (s[i + 1] < 0):
+            continue  # roots around it already bracketed by sign changes
+        um, sm = refine_slope_minimum(e1, e2, u, s, i, v_c)
+        if sm < 0:
+            roots.append(optimize.brentq(f, u[i - 1], um, xtol=xtol, rtol=1e-15))
+            roots.append(optimize.brentq(f, um, u[i + 1], xtol=xtol, rtol=1e-15))
+    # the high-T end: with e2 = 1, γ̇ → 0 as T → ∞ (s → −1/2) and the scan may end negative
+    return sorted(roots)
+
+
+def fold_temperatures(e1, e2, phi=0.01, v_c=1.0, n_scan=N_SCAN) -> list[float]:
+    """T* of every fold point, sorted (:func:`fold_log_T`; ``phi`` is only validated). The same
+    floats as ``Fold.T`` of :func:`granshear.sshape.fold_points`."""
+    check_phi(phi)
+    lt = fold_log_T(e1, e2, v_c, n_scan)
+    return [float(T) for T in check_T(np.exp(np.array(lt)))] if lt else []
+
+
 # ----------------------------------------------------------------------------- Bagnold
 @dataclass(frozen=True)
 class Bagnold:
@@ -283,12 +352,10 @@ def temperatures_at(e1, e2, gamma_dot, phi=0.01, v_c=1.0, rtol=1e-13, chi=1.0) -
     Solved on each monotonic piece of γ̇(T) between fold points by Brent's method (χ moves no
     fold in T, see :func:`steady_state`).
     """
-    from .sshape import fold_points  # local import: sshape builds on this module
-
     e1, e2 = check_pair(e1, e2)
     g = check_positive("gamma_dot", gamma_dot)
     lg = np.log(g)
-    knots = [LOG_T_RANGE[0]] + [np.log(f.T) for f in fold_points(e1, e2, phi, v_c)] \
+    knots = [LOG_T_RANGE[0]] + [np.log(T) for T in fold_temperatures(e1, e2, phi, v_c)] \
         + [LOG_T_RANGE[1]]
 
     def f(u):
@@ -324,8 +391,6 @@ def unique_temperature(e1, e2, gamma_dot, phi=0.01, v_c=1.0) -> float:
 def flow_curve(e1, e2, phi=0.01, T_min=1e-3, T_max=1e2, n=400, v_c=1.0) -> SteadyState:
     """The steady state on a log-spaced T grid, with the fold temperatures inserted exactly and the
     grid densified around them (so plotted folds are sharp)."""
-    from .sshape import fold_points
-
     T_min, T_max = check_positive("T_min", T_min), check_positive("T_max", T_max)
     if not T_max > T_min:
         raise ValueError(f"T_max must be > T_min, got T_min={T_min}, T_max={T_max}")
@@ -333,9 +398,9 @@ def flow_curve(e1, e2, phi=0.01, T_min=1e-3, T_max=1e2, n=400, v_c=1.0) -> Stead
         raise ValueError(f"n must be >= 2, got {n}")
     T = np.geomspace(T_min, T_max, int(n))
     extra = []
-    for fp in fold_points(e1, e2, phi, v_c):
-        if T_min < fp.T < T_max:
-            extra.append(fp.T * np.exp(np.linspace(-0.05, 0.05, 41)))
+    for Tf in fold_temperatures(e1, e2, phi, v_c):
+        if T_min < Tf < T_max:
+            extra.append(Tf * np.exp(np.linspace(-0.05, 0.05, 41)))
     if extra:
         T = np.unique(np.concatenate([T] + extra))
         T = T[(T >= T_min) & (T <= T_max)]

@@ -208,3 +208,119 @@ def test_temperatures_at_with_chi():
     T1 = th.temperatures_at(0.8, 0.8, g)
     Tc = th.temperatures_at(0.8, 0.8, g, chi=1.1)
     np.testing.assert_allclose(Tc, T1 / 1.1**2, rtol=1e-12)  # Bagnold: T ∝ (γ̇/χ)²
+
+
+# ----------------------------------------------------------------------------- time dependence
+LAWS_S = [(0.8, 0.99), (0.5, 0.97), (0.89, 0.999)]
+
+
+@pytest.mark.parametrize("e1,e2", E_PAIRS)
+@pytest.mark.parametrize("chi", [1.0, 1.026])
+def test_moment_equations_vanish_at_the_steady_state(e1, e2, chi):
+    """steady_state is a fixed point of the moment equations to round-off (each residual is
+    compared with the size of the terms that cancel in it)."""
+    T = np.array(T_GRID)
+    s = th.steady_state(e1, e2, T, phi=0.02, chi=chi)
+    r = th.moment_rhs(e1, e2, s.T, s.dT, s.P_xy, s.gamma_dot, phi=0.02, chi=chi)
+    n = th.number_density(0.02)
+    scale = (s.zeta * s.T, s.nu * s.dT, s.nu * np.abs(s.P_xy) + s.gamma_dot * n * s.T)
+    for res, sc in zip(r, scale):
+        assert np.all(np.abs(res) <= 4e-16 * sc)
+
+
+@pytest.mark.parametrize("control", ["rate", "stress"])
+@pytest.mark.parametrize("e1,e2", [(0.8, 0.99), (0.99, 0.8), (1.0, 0.7), (0.6, 1.0)])
+def test_moment_jacobian_matches_finite_differences(e1, e2, control):
+    """The closed-form Jacobian against central differences, at states off the steady state."""
+    n = th.number_density(0.01)
+    rng = np.random.default_rng(1)
+    for T in (0.03, 0.2, 1.5):
+        dT, P, g = 0.2 * T, -0.3 * n * T, 0.011 + 0.01 * rng.random()
+        J = th.moment_jacobian(e1, e2, T, dT, P, g, control=control)
+        if control == "rate":
+            def f(y):
+                return np.array(th.moment_rhs(e1, e2, y[0], y[1], y[2], g))
+            y0 = np.array([T, dT, P])
+        else:
+            def f(y):  # P_xy held: gamma_dot from dP_xy/dt = 0
+                gs = -float(th.nu(e1, e2, y[0])) * P / (n * (y[0] - y[1] / 3))
+                return np.array(th.moment_rhs(e1, e2, y[0], y[1], P, gs)[:2])
+            y0 = np.array([T, dT])
+        fd = np.empty_like(J)
+        for j in range(y0.size):
+            h = 1e-6 * abs(y0[j])
+            yp, ym = y0.copy(), y0.copy()
+            yp[j] += h
+            ym[j] -= h
+            fd[:, j] = (f(yp) - f(ym)) / (2 * h)
+        np.testing.assert_allclose(J, fd, rtol=1e-6, atol=1e-8 * np.abs(fd).max())
+
+
+@pytest.mark.parametrize("e1,e2", LAWS_S)
+def test_leading_rate_eigenvalue_changes_sign_exactly_at_the_folds(e1, e2):
+    """Under rate control the leading eigenvalue is < 0 on the lower and upper branches, > 0 on
+    the middle one, and its roots (Brent in ln T) are the folds that sshape root-finds."""
+    from scipy import optimize
+
+    from granshear import sshape as ss
+
+    folds = ss.fold_points(e1, e2)
+    assert len(folds) == 2
+
+    def lead(u):
+        return float(th.stability(e1, e2, np.exp(u))[0].real)
+
+    for f in folds:
+        u = np.log(f.T)
+        assert lead(u - 0.01) * lead(u + 0.01) < 0
+        root = optimize.brentq(lead, u - 0.01, u + 0.01, xtol=1e-14, rtol=1e-15)
+        assert abs(root - u) < 1e-9, (f.kind, root - u)
+    T = np.geomspace(1e-3, 1e2, 400)
+    lam = th.stability(e1, e2, T)[:, 0].real
+    middle = (T > folds[0].T) & (T < folds[1].T)
+    assert np.all(lam[middle] > 0) and np.all(lam[~middle] < 0)
+    # the leading mode is real; the other two are a decaying complex pair
+    lam_all = th.stability(e1, e2, T)
+    assert np.all(lam_all[:, 0].imag == 0) and np.all(lam_all[:, 1:].real < 0)
+
+
+@pytest.mark.parametrize("e1,e2", LAWS_S + [(0.99, 0.8), (0.8, 0.95), (0.8, 1.0)])
+def test_stress_control_stabilises_every_branch(e1, e2):
+    """Under stress control the steady state is stable at every T, the middle branch included,
+    and the flow curve is single-valued in the stress: -P_xy(T) increases with T."""
+    T = np.geomspace(1e-3, 1e3, 600)
+    lam = th.stability(e1, e2, T, control="stress")
+    assert lam.shape == (600, 2)
+    assert np.all(lam.real < 0)
+    assert np.all(np.diff(-th.steady_state(e1, e2, T).P_xy) > 0)
+
+
+def test_stability_shapes_and_controls():
+    assert th.stability(0.8, 0.99, 0.2).shape == (3,)
+    assert th.stability(0.8, 0.99, [[0.1, 0.2]], control="stress").shape == (1, 2, 2)
+    lam = th.stability(0.8, 0.99, [0.1, 0.3, 1.0])
+    assert np.all(np.diff(lam.real, axis=-1) <= 0)  # sorted, leading first
+    with pytest.raises(ValueError, match="control must be 'rate'"):
+        th.stability(0.8, 0.99, 0.2, control="strain")
+    with pytest.raises(ValueError, match="T must be finite and > 0"):
+        th.stability(0.8, 0.99, -1.0)
+    with pytest.raises(ValueError, match="e1 = e2 = 1"):
+        th.stability(1.0, 1.0, 0.2)
+
+
+def test_relaxation_time_diverges_at_the_folds_like_one_over_s():
+    """Critical slowing down: under rate control tau = -1/lambda_0 diverges at each fold with
+    tau * s finite and continuous across it (s = d ln gamma_dot/d ln T); under stress control tau
+    stays finite there."""
+    from granshear import sshape as ss
+
+    for f in ss.fold_points(0.8, 0.99):
+        prods = []
+        for fac in (1 - 1e-4, 1 + 1e-4):
+            T = f.T * fac
+            tau = float(th.relaxation_time(0.8, 0.99, T))
+            s = float(th.dlog_gamma_dot_dlog_T(0.8, 0.99, T))
+            assert abs(tau) > 1e6
+            prods.append(tau * s)
+        assert prods[0] > 0 and prods[1] == pytest.approx(prods[0], rel=1e-3)
+        assert 0 < float(th.relaxation_time(0.8, 0.99, f.T, control="stress")) < 1e3

@@ -405,3 +405,110 @@ def flow_curve(e1, e2, phi=0.01, T_min=1e-3, T_max=1e2, n=400, v_c=1.0) -> Stead
         T = np.unique(np.concatenate([T] + extra))
         T = T[(T >= T_min) & (T <= T_max)]
     return steady_state(e1, e2, T, phi, v_c)
+
+
+# ----------------------------------------------------------------------------- time dependence
+# The moment equations (dyn_eqs) of the paper with Grad's Λ_αβ = ζ nT δ_αβ + ν (P_αβ − nT δ_αβ):
+#   dT/dt    = −(2/3n) γ̇ P_xy − ζ T
+#   dΔT/dt   = −(2/n)  γ̇ P_xy − ν ΔT
+#   dP_xy/dt = −γ̇ n (T − ΔT/3) − ν P_xy
+# (P_yy = P_zz = n(T − ΔT/3) is kept by these equations; a difference P_yy − P_zz would decay at
+# rate ν, the one mode left out here.) Their fixed points are :func:`steady_state`. Integration in
+# time (imposed γ̇(t) or imposed stress, ramps) is in :mod:`granshear.dynamics`.
+CONTROLS = ("rate", "stress")
+
+
+def rates_and_slopes(e1, e2, T, phi=0.01, v_c=1.0, chi=1.0):
+    """(ζ, ν, dζ/dT, dν/dT) at ``T``, closed form (x = v_c²/4T, dx/dT = −x/T)."""
+    T = check_T(T)
+    v_c = check_positive("v_c", v_c)
+    x = _x(T, v_c)
+    z = zeta(e1, e2, T, phi, v_c, chi)
+    w = nu(e1, e2, T, phi, v_c, chi)
+    d5, d71, d72 = _omega_derivatives(e1, e2, x)
+    pre = check_chi(chi) * number_density(phi) * np.sqrt(T) * x / T
+    dz = 0.5 * z / T - pre * A_ZETA * d5
+    dw = 0.5 * w / T - pre * A_NU * (d71 + 1.5 * d72)
+    return z, w, dz, dw
+
+
+def _check_control(control) -> str:
+    if control not in CONTROLS:
+        raise ValueError(f"control must be 'rate' (gamma_dot fixed) or 'stress' (P_xy fixed), "
+                         f"got {control!r}")
+    return control
+
+
+def moment_rhs(e1, e2, T, dT, P_xy, gamma_dot, phi=0.01, v_c=1.0, chi=1.0):
+    """(dT/dt, dΔT/dt, dP_xy/dt) of Grad's moment equations at the state (T, ΔT, P_xy) under the
+    shear rate ``gamma_dot`` (broadcast). Any 0 < e <= 1 (elastic: viscous heating only)."""
+    check_e("e1", e1), check_e("e2", e2)
+    n = number_density(phi)
+    z = zeta(e1, e2, T, phi, v_c, chi)
+    w = nu(e1, e2, T, phi, v_c, chi)
+    T, dT, P_xy, g = (np.asarray(a, dtype=float) for a in (T, dT, P_xy, gamma_dot))
+    heat = -g * P_xy / n
+    return (2.0 / 3.0 * heat - z * T, 2.0 * heat - w * dT, -g * n * (T - dT / 3.0) - w * P_xy)
+
+
+def moment_jacobian(e1, e2, T, dT, P_xy, gamma_dot, *, control="rate", phi=0.01, v_c=1.0,
+                    chi=1.0):
+    """Jacobian of the moment equations at any state, closed form; shape ``T.shape + (k, k)``.
+
+    ``control="rate"``: variables (T, ΔT, P_xy) at fixed γ̇, k = 3. ``control="stress"``:
+    variables (T, ΔT) with P_xy held fixed and γ̇ following from dP_xy/dt = 0,
+    γ̇ = −ν P_xy / (n (T − ΔT/3)), k = 2 (``gamma_dot`` is then ignored: it is that function).
+    """
+    _check_control(control)
+    check_e("e1", e1), check_e("e2", e2)
+    n = number_density(phi)
+    T, dT, P_xy, g = np.broadcast_arrays(*(np.asarray(a, dtype=float)
+                                           for a in (T, dT, P_xy, gamma_dot)))
+    z, w, dz, dw = rates_and_slopes(e1, e2, T, phi, v_c, chi)
+    a11 = -(z + T * dz)
+    if control == "rate":
+        J = np.empty(T.shape + (3, 3))
+        J[..., 0, :] = np.stack([a11, 0.0 * T, -2.0 / (3.0 * n) * g], axis=-1)
+        J[..., 1, :] = np.stack([-dw * dT, -w, -2.0 / n * g], axis=-1)
+        J[..., 2, :] = np.stack([-g * n - dw * P_xy, g * n / 3.0, -w], axis=-1)
+        return J
+    Q = T - dT / 3.0                      # P_yy / n
+    sig = -P_xy
+    g = w * sig / (n * Q)
+    g_T = sig / n * (dw / Q - w / Q**2)
+    g_dT = sig * w / (3.0 * n * Q**2)
+    J = np.empty(T.shape + (2, 2))
+    J[..., 0, :] = np.stack([2.0 * sig / (3.0 * n) * g_T + a11, 2.0 * sig / (3.0 * n) * g_dT], -1)
+    J[..., 1, :] = np.stack([2.0 * sig / n * g_T - dw * dT, 2.0 * sig / n * g_dT - w], -1)
+    return J
+
+
+def stability(e1, e2, T, *, control="rate", phi=0.01, v_c=1.0, chi=1.0) -> np.ndarray:
+    """Eigenvalues (units v_c/d) of the moment equations linearised about the steady state of
+    temperature ``T`` (vectorised: shape ``T.shape + (k,)``, complex, sorted by decreasing real
+    part, of a complex pair the one with Im > 0 first; ``[..., 0]`` is the leading one: the state
+    is linearly stable iff its real part is < 0).
+
+    ``control="rate"`` (γ̇ held at γ̇(T)): three eigenvalues, of (T, ΔT, P_xy). The leading one is
+    real near the S-shape and changes sign exactly at the folds (det J ∝ dγ̇/dT): the middle
+    branch, dγ̇/dT < 0, is unstable. The other two are a complex pair −ν ± i√(2/3) γ̇ at leading
+    order (the shear rotating ΔT into P_xy).
+    ``control="stress"`` (P_xy held at P_xy(T), γ̇ follows): two eigenvalues, of (T, ΔT).
+    The left-out mode P_yy − P_zz decays at −ν under either control.
+    """
+    ss = steady_state(e1, e2, T, phi, v_c, chi)
+    J = moment_jacobian(e1, e2, ss.T, ss.dT, ss.P_xy, ss.gamma_dot, control=control, phi=phi,
+                        v_c=v_c, chi=chi)
+    lam = np.linalg.eigvals(J).astype(complex)  # a real J: conjugate pairs exactly
+    order = np.lexsort((-lam.imag, -lam.real), axis=-1)
+    return np.take_along_axis(lam, order, axis=-1)
+
+
+def relaxation_time(e1, e2, T, *, control="rate", phi=0.01, v_c=1.0, chi=1.0) -> np.ndarray:
+    """−1/Re λ_0 of :func:`stability`: the time over which the slowest mode (near the folds: T and
+    the stress following it along the curve) relaxes to the steady state of temperature ``T``.
+    Infinite at a fold under rate control (critical slowing down); negative on an unstable state
+    (then its magnitude is the growth time)."""
+    lead = stability(e1, e2, T, control=control, phi=phi, v_c=v_c, chi=chi)[..., 0].real
+    with np.errstate(divide="ignore"):
+        return -1.0 / lead

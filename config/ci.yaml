@@ -27,6 +27,17 @@ fig4:
   e2: {start: 0.90, stop: 0.995, num: 8}
   boundary_e1: {start: 0.50, stop: 0.95, num: 4}
 
+scurve:
+  e1: 0.80
+  e2: 0.99
+  ramp:
+    kind: log
+    gamma_dot_min: 0.012
+    gamma_dot_max: 0.0165
+    rates: [1.0e-5, 1.0e-6]
+    loops: [1.0e-5]
+    n_out: 401
+
 md:
   fig1:
     engine: edmd

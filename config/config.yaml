@@ -34,6 +34,18 @@ fig4:                     # phase diagram in (e1, e2)
   e2: {start: 0.90, stop: 0.9975, num: 40}
   boundary_e1: {start: 0.50, stop: 0.99, num: 99} # root-found boundary e2_c(e1)
 
+scurve:                   # supplementary figure (theory): branch stability and shear-rate ramps
+  e1: 0.80                # the S-shaped law of Fig. 2 (Grad's bistable window:
+  e2: 0.99                # 0.01370 < gamma_dot* < 0.01477)
+  ramp:                   # up from gamma_dot_min to gamma_dot_max and back, from the lower branch
+    kind: log             # rate = d ln gamma_dot*/dt* (units v_c/d); 'linear': d gamma_dot*/dt*
+    gamma_dot_min: 0.012
+    gamma_dot_max: 0.0165
+    # slower than ~1e-5 the jumps lie within a few % of the folds (delay ~ rate^(2/3)); faster
+    # than ~3e-5, T cannot follow and a sweep ends before its jump
+    rates: [1.0e-4, 3.0e-5, 1.0e-5, 3.0e-6, 1.0e-6, 3.0e-7, 1.0e-7, 3.0e-8, 1.0e-8]
+    loops: [1.0e-5, 1.0e-6, 1.0e-7]   # drawn in the figure
+
 # Simulations overlaid on Figs. 1 and 2. One job per (engine, e1, e2, gamma_dot*, branch, seed).
 # branches: 'unique' starts from Grad's single steady state; 'lower'/'upper' start from the lowest /
 # highest theoretical root (outside the window: from the e1 / e2 Bagnold temperature) to look for

@@ -261,3 +261,54 @@ properties:
             exclusiveMinimum: 0
             default: 2
             description: "a number > 0"
+  scurve:
+    type: object
+    additionalProperties: false
+    required: [e1, e2, ramp]
+    description: >-
+      the supplementary S-curve figure (theory): branch stability under rate and stress control
+      and shear-rate ramps through the bistable window of the law {e1, e2}
+    properties:
+      e1: {$ref: "#/$defs/restitution"}
+      e2: {$ref: "#/$defs/restitution"}
+      ramp:
+        type: object
+        additionalProperties: false
+        required: [gamma_dot_min, gamma_dot_max, rates]
+        properties:
+          kind:
+            enum: [log, linear]
+            default: log
+            description: "'log' (rate = d ln gamma_dot*/dt*) or 'linear' (rate = d gamma_dot*/dt*)"
+          gamma_dot_min:
+            type: number
+            exclusiveMinimum: 0
+            description: >-
+              the shear rate gamma_dot* where every ramp starts and ends: a number > 0, below the
+              bistable window
+          gamma_dot_max:
+            type: number
+            exclusiveMinimum: 0
+            description: >-
+              the shear rate gamma_dot* where every ramp turns: a number > gamma_dot_min, above the
+              bistable window
+          rates:
+            type: array
+            minItems: 1
+            uniqueItems: true
+            description: >-
+              a non-empty list of distinct ramp rates, each > 0 (units v_c/d for kind 'log',
+              v_c^2/d^2 for 'linear'): the rows of results/tables/ramp_jumps.csv
+            items: {$ref: "#/$defs/positive"}
+          loops:
+            type: array
+            uniqueItems: true
+            default: []
+            description: "a list of distinct ramp rates (each > 0) whose loops the figure draws"
+            items: {$ref: "#/$defs/positive"}
+          n_out:
+            type: integer
+            minimum: 10
+            maximum: 100000
+            default: 2001
+            description: "states stored per sweep of a drawn loop: an integer in [10, 100000]"

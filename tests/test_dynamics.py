@@ -191,8 +191,9 @@ def test_eigenvalues_match_the_flow_map_of_the_integrator(T):
 
 
 # ----------------------------------------------------------------------------- ramps
-@pytest.mark.parametrize("kind,rates", [("log", [1e-6, 1e-7, 1e-8]),
-                                        ("linear", [1.4e-8, 1.4e-9, 1.4e-10])])
+@pytest.mark.parametrize("kind,rates", [
+    ("log", [1e-6, 1e-7, 1e-8]),
+    pytest.param("linear", [1.4e-8, 1.4e-9, 1.4e-10], marks=pytest.mark.slow)])
 def test_ramp_jumps_converge_to_the_folds_as_the_ramp_slows(kind, rates):
     """Up-jump beyond the gamma_dot maximum, down-jump below the minimum, both delays shrinking
     to 0 like rate^(2/3) (slow passage through a saddle-node)."""
@@ -250,3 +251,76 @@ def test_bad_input_is_rejected_before_any_work():
         dy.integrate_rate(1.2, 0.99, 0.01, 1.0, T0=0.1)
     with pytest.raises(ValueError, match="T0 must be finite and > 0"):
         dy.integrate_stress(0.8, 0.99, 1e-3, 1.0, T0=0.0)
+
+
+# ----------------------------------------------------------------------------- workflow scripts
+class _Named(list):
+    """A stand-in for Snakemake's named lists: iterable values, attributes, items()."""
+
+    def __init__(self, **kw):
+        super().__init__(v for vs in kw.values() for v in (vs if isinstance(vs, list) else [vs]))
+        self._kw = kw
+        self.__dict__.update(kw)
+
+    def items(self):
+        return self._kw.items()
+
+    def keys(self):
+        return self._kw.keys()
+
+    def __getitem__(self, k):
+        return self._kw[k] if isinstance(k, str) else list.__getitem__(self, k)
+
+
+def _run_script(name, tmp_path, **smk):
+    import runpy
+    from pathlib import Path
+    from types import SimpleNamespace
+
+    script = Path(__file__).resolve().parents[1] / "workflow" / "scripts" / name
+    ns = SimpleNamespace(log=[str(tmp_path / f"{name}.log")], rule=name[:-3], wildcards={}, **smk)
+    runpy.run_path(str(script), init_globals={"snakemake": ns})
+
+
+@pytest.mark.slow
+def test_scurve_scripts_write_tables_and_draw_overlays(tmp_path):
+    """The rules' scripts end to end on a coarse grid, with made-up simulation overlays of the
+    documented columns (stress-controlled points, ramp jumps, ramp loops) drawn in."""
+    import pandas as pd
+
+    t = tmp_path
+    law = {"e1": 0.8, "e2": 0.99, "phi": 0.01}
+    _run_script("fig_scurve_stability.py", t,
+                params=_Named(**law, T_min=1e-3, T_max=1e2, n_T=60),
+                output=_Named(curve=str(t / "stab.csv"), summary=str(t / "summary.csv"),
+                              relax=str(t / "relax.csv")))
+    summ = pd.read_csv(t / "summary.csv").set_index(["branch", "control"])["stable"]
+    assert summ.to_dict() == {("lower", "rate"): True, ("lower", "stress"): True,
+                              ("middle", "rate"): False, ("middle", "stress"): True,
+                              ("upper", "rate"): True, ("upper", "stress"): True}
+    relax = pd.read_csv(t / "relax.csv")
+    assert np.all(np.isfinite(relax["tau_rate_star"])) and len(relax) == 16
+    _run_script("fig_scurve_ramps.py", t,
+                params=_Named(**law, kind="log", gamma_dot_min=0.012, gamma_dot_max=0.0165,
+                              rates=[1e-5], loops=[1e-5, 1e-4], n_out=51),
+                output=_Named(jumps=str(t / "jumps.csv"), loops=str(t / "loops.csv")))
+    jumps = pd.read_csv(t / "jumps.csv")
+    assert len(jumps) == 4 and list(jumps["completed"]) == [False, False, True, True]
+    assert len(pd.read_csv(t / "loops.csv")) == 2 * 2 * 51
+    for f in ("stab.csv", "jumps.csv", "loops.csv"):
+        assert (t / (f + ".meta.json")).exists()
+    pd.DataFrame({"engine": "edmd", **law, "sigma_star": [0.0015], "gamma_dot_star": [0.0142],
+                  "gamma_dot_err": [0.0002]}).to_csv(t / "stress.csv", index=False)
+    mj = jumps.assign(source="edmd", delay=jumps["delay"] * 1.1)
+    mj.to_csv(t / "md_jumps.csv", index=False)
+    lp = pd.read_csv(t / "loops.csv").assign(engine="dsmc", **law)
+    lp.to_csv(t / "md_loops.csv", index=False)
+    _run_script("fig_scurve.py", t,
+                input=_Named(stability=str(t / "stab.csv"), jumps=str(t / "jumps.csv"),
+                             loops=str(t / "loops.csv"), stress=[str(t / "stress.csv")],
+                             md_jumps=[str(t / "md_jumps.csv")], md_loops=[str(t / "md_loops.csv")]),
+                params=_Named(),
+                output=_Named(pdf=str(t / "s.pdf"), png=str(t / "s.png"), meta=str(t / "s.json")))
+    log = (t / "fig_scurve.py.log").read_text()
+    assert "overlays: 1 stress, 4 jump, 204 loop rows" in log, log
+    assert (t / "s.png").stat().st_size > 10000 and (t / "s.pdf").stat().st_size > 10000

@@ -103,7 +103,35 @@ def semantic_errors(config: dict) -> list[str]:
     if isinstance(th.get("T_min"), (int, float)) and isinstance(th.get("T_max"), (int, float)):
         if not th["T_min"] < th["T_max"]:
             out.append(f"config key 'theory': T_min ({th['T_min']}) must be < T_max ({th['T_max']})")
+    out.extend(_scurve_errors(config, config.get("phi", 0.01)))
     return out
+
+
+def _scurve_errors(config: dict, phi) -> list[str]:
+    """The ramp range of ``scurve`` must contain the law's bistable window (so the law must have
+    one): checked against Grad's fold points, which take milliseconds."""
+    sc = config.get("scurve")
+    ramp = sc.get("ramp") if isinstance(sc, dict) else None
+    if not isinstance(ramp, dict):
+        return []
+    num = (int, float)
+    e1, e2, lo, hi = sc.get("e1"), sc.get("e2"), ramp.get("gamma_dot_min"), ramp.get("gamma_dot_max")
+    if not all(isinstance(v, num) and not isinstance(v, bool) for v in (e1, e2, lo, hi, phi)):
+        return []  # the schema reports those
+    if not (0 < e1 <= 1 and 0 < e2 <= 1 and lo > 0 and hi > 0 and 0 < phi <= 0.3):
+        return []
+    if not lo < hi:
+        return [f"config key 'scurve.ramp': gamma_dot_min ({lo}) must be < gamma_dot_max ({hi})"]
+    from granshear import sshape
+    win = None if e1 == e2 else sshape.bistable_window(e1, e2, phi)
+    if win is None:
+        return [f"config key 'scurve': (e1, e2) = ({e1}, {e2}) has no bistable window; the "
+                f"ramps need an S-shaped law (e.g. e1 = 0.8, e2 = 0.99)"]
+    if not (lo < win[0] and hi > win[1]):
+        return [f"config key 'scurve.ramp': [gamma_dot_min, gamma_dot_max] = [{lo}, {hi}] must "
+                f"contain the bistable window [{win[0]:.6g}, {win[1]:.6g}] of (e1, e2) = "
+                f"({e1}, {e2}) at phi = {phi}"]
+    return []
 
 
 BOOLEAN_KEYS = ("simulate",)

@@ -324,3 +324,29 @@ def test_scurve_scripts_write_tables_and_draw_overlays(tmp_path):
     log = (t / "fig_scurve.py.log").read_text()
     assert "overlays: 1 stress, 4 jump, 204 loop rows" in log, log
     assert (t / "s.png").stat().st_size > 10000 and (t / "s.pdf").stat().st_size > 10000
+
+
+@pytest.mark.parametrize("change,key,allowed", [
+    ({"kind": "exp"}, "scurve.ramp.kind", "'log' (rate = d ln gamma_dot*/dt*)"),
+    ({"rates": [1e-5, -1e-6]}, "scurve.ramp.rates[1]", "a number > 0"),
+    ({"rates": []}, "scurve.ramp.rates", "a non-empty list"),
+    ({"n_out": 3}, "scurve.ramp.n_out", "[10, 100000]"),
+    ({"gamma_dot_min": 0.014}, "scurve.ramp", "must contain the bistable window [0.0136952"),
+    ({"gamma_dot_min": 0.02}, "scurve.ramp", "gamma_dot_min (0.02) must be < gamma_dot_max"),
+    ({"e1": 0.99, "e2": 0.8}, "scurve", "has no bistable window"),
+    ({"e1": 1.2}, "scurve.e1", "0 < e <= 1"),
+])
+def test_scurve_config_is_checked_with_key_and_range(change, key, allowed):
+    from pathlib import Path
+
+    import yaml
+
+    from granshear import config as gcfg
+
+    root = Path(__file__).resolve().parents[1]
+    cfg = yaml.safe_load((root / "config" / "config.yaml").read_text())
+    sc = cfg["scurve"]
+    for k, v in change.items():
+        (sc if k in ("e1", "e2") else sc["ramp"])[k] = v
+    msg = "\n".join(gcfg.config_errors(cfg, root / "config" / "schema.yaml"))
+    assert f"config key '{key}'" in msg and allowed in msg, msg

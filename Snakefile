@@ -42,6 +42,7 @@ include: "workflow/rules/common.smk"
 include: "workflow/rules/theory.smk"
 include: "workflow/rules/md.smk"
 include: "workflow/rules/figures.smk"
+include: "workflow/rules/scurve.smk"
 
 
 # Cheap joins and plots run in the main Snakemake process, not as cluster jobs.
@@ -53,6 +54,7 @@ localrules:
     fig3,
     fig4,
     fig_compare,
+    fig_scurve,
 
 
 rule all:
@@ -61,4 +63,6 @@ rule all:
         # the supplementary engine comparison, when the config lists points for it
         expand("results/figures/compare.{ext}", ext=["pdf", "png"])
         if md_enabled(config, "compare") else [],
+        # the supplementary S-curve figure (theory: stability, ramps), when the config has scurve
+        scurve_targets(),
     default_target: True

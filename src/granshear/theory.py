@@ -15,6 +15,10 @@ The equations are those of the paper:
 - The steady state, Eq. (steady): γ̇ = ν √(3ζ / 2(ν−ζ)), ΔT = 3ζT/ν,
   P_xy = −(nT/ν) √(3ζ(ν−ζ)/2), η = nT(ν−ζ)/ν².
 - The Bagnold asymptotes of Eq. (Bagnold) for constant e.
+- The fold temperatures, roots of s = d ln γ̇/d ln T (:func:`fold_log_T`), and the inversion
+  γ̇ → T on each monotonic piece between them (:func:`temperatures_at`). :mod:`granshear.sshape`
+  builds the S-shape (fold points, window, branches, phase boundary) on these; this module imports
+  nothing above :mod:`granshear.restitution`.
 
 NOTES.md item 1: the paper's integral for Ω^(2) prints sin²θ cos²θ; the closed form corresponds
 to sin²θ cos³θ, which is what the quadrature test integrates.
@@ -248,6 +252,71 @@ def dlog_gamma_dot_dlog_T(e1, e2, T, v_c=1.0):
     return 0.5 - 0.5 * x * (r5 + 2.0 * dW / W - dD / D)
 
 
+# ----------------------------------------------------------------------------- fold temperatures
+# The roots of s(T) are needed here (to invert γ̇(T) piece by piece) and by granshear.sshape
+# (fold points, window, phase boundary), which builds on this module.
+SCAN_LOG_T = (np.log(1e-4), np.log(1e4))
+N_SCAN = 161
+MIN_PROBE = 0.3  # s minima below this on the scan grid are refined (s = 1/2 far from the step)
+XTOL_LOG_T = 1e-13
+
+
+def _s(e1, e2, u, v_c):
+    return float(dlog_gamma_dot_dlog_T(e1, e2, np.exp(u), v_c))
+
+
+def refine_slope_minimum(e1, e2, u, s, i, v_c):
+    """Refine the local minimum of s around index i of the ln T grid ``u`` (values ``s``) by
+    bounded Brent minimisation: (u_min, s_min)."""
+    lo, hi = u[max(i - 1, 0)], u[min(i + 1, len(u) - 1)]
+    res = optimize.minimize_scalar(lambda v: _s(e1, e2, v, v_c), bounds=(lo, hi),
+                                   method="bounded", options={"xatol": 1e-12})
+    if res.fun < s[i]:
+        return float(res.x), float(res.fun)
+    return float(u[i]), float(s[i])
+
+
+def fold_log_T(e1, e2, v_c=1.0, n_scan=N_SCAN, xtol=XTOL_LOG_T) -> list[float]:
+    """ln T of every fold point (root of s = d ln γ̇/d ln T), sorted; empty when γ̇(T) is
+    monotonic. Independent of φ and χ (both only rescale γ̇).
+
+    1. s is evaluated on a log-T scan grid (``n_scan`` points over T ∈ [1e-4, 1e4]); every sign
+       change is refined by Brent's method to ``xtol`` in ln T;
+    2. every local minimum of s on the scan grid with s < ``MIN_PROBE`` is refined by bounded
+       Brent minimisation, and if the refined minimum is negative its two roots are bracketed by
+       the minimum and the neighbouring grid points, and refined. This finds pairs of folds closer
+       together than the scan spacing, down to the cusp.
+    """
+    e1, e2 = check_pair(e1, e2)
+    if e1 == e2:
+        return []  # constant e: s ≡ 1/2 exactly
+    u = np.linspace(*SCAN_LOG_T, int(n_scan))
+    s = dlog_gamma_dot_dlog_T(e1, e2, np.exp(u), v_c)
+    f = lambda v: _s(e1, e2, v, v_c)  # noqa: E731
+    roots = []
+    for i in np.nonzero(np.sign(s[:-1]) * np.sign(s[1:]) < 0)[0]:
+        roots.append(optimize.brentq(f, u[i], u[i + 1], xtol=xtol, rtol=1e-15))
+    # pairs of roots hidden between two scan points: refine each interior local minimum
+    interior = np.nonzero((s[1:-1] <= s[:-2]) & (s[1:-1] <= s[2:]) & (s[1:-1] < MIN_PROBE))[0] + 1
+    for i in interior:
+        if s[i] < 0 or (s[i - 1] < 0) or (s[i + 1] < 0):
+            continue  # roots around it already bracketed by sign changes
+        um, sm = refine_slope_minimum(e1, e2, u, s, i, v_c)
+        if sm < 0:
+            roots.append(optimize.brentq(f, u[i - 1], um, xtol=xtol, rtol=1e-15))
+            roots.append(optimize.brentq(f, um, u[i + 1], xtol=xtol, rtol=1e-15))
+    # the high-T end: with e2 = 1, γ̇ → 0 as T → ∞ (s → −1/2) and the scan may end negative
+    return sorted(roots)
+
+
+def fold_temperatures(e1, e2, phi=0.01, v_c=1.0, n_scan=N_SCAN) -> list[float]:
+    """T* of every fold point, sorted (:func:`fold_log_T`; ``phi`` is only validated). The same
+    floats as ``Fold.T`` of :func:`granshear.sshape.fold_points`."""
+    check_phi(phi)
+    lt = fold_log_T(e1, e2, v_c, n_scan)
+    return [float(T) for T in check_T(np.exp(np.array(lt)))] if lt else []
+
+
 # ----------------------------------------------------------------------------- Bagnold
 @dataclass(frozen=True)
 class Bagnold:
@@ -283,12 +352,10 @@ def temperatures_at(e1, e2, gamma_dot, phi=0.01, v_c=1.0, rtol=1e-13, chi=1.0) -
     Solved on each monotonic piece of γ̇(T) between fold points by Brent's method (χ moves no
     fold in T, see :func:`steady_state`).
     """
-    from .sshape import fold_points  # local import: sshape builds on this module
-
     e1, e2 = check_pair(e1, e2)
     g = check_positive("gamma_dot", gamma_dot)
     lg = np.log(g)
-    knots = [LOG_T_RANGE[0]] + [np.log(f.T) for f in fold_points(e1, e2, phi, v_c)] \
+    knots = [LOG_T_RANGE[0]] + [np.log(T) for T in fold_temperatures(e1, e2, phi, v_c)] \
         + [LOG_T_RANGE[1]]
 
     def f(u):
@@ -324,8 +391,6 @@ def unique_temperature(e1, e2, gamma_dot, phi=0.01, v_c=1.0) -> float:
 def flow_curve(e1, e2, phi=0.01, T_min=1e-3, T_max=1e2, n=400, v_c=1.0) -> SteadyState:
     """The steady state on a log-spaced T grid, with the fold temperatures inserted exactly and the
     grid densified around them (so plotted folds are sharp)."""
-    from .sshape import fold_points
-
     T_min, T_max = check_positive("T_min", T_min), check_positive("T_max", T_max)
     if not T_max > T_min:
         raise ValueError(f"T_max must be > T_min, got T_min={T_min}, T_max={T_max}")
@@ -333,10 +398,117 @@ def flow_curve(e1, e2, phi=0.01, T_min=1e-3, T_max=1e2, n=400, v_c=1.0) -> Stead
         raise ValueError(f"n must be >= 2, got {n}")
     T = np.geomspace(T_min, T_max, int(n))
     extra = []
-    for fp in fold_points(e1, e2, phi, v_c):
-        if T_min < fp.T < T_max:
-            extra.append(fp.T * np.exp(np.linspace(-0.05, 0.05, 41)))
+    for Tf in fold_temperatures(e1, e2, phi, v_c):
+        if T_min < Tf < T_max:
+            extra.append(Tf * np.exp(np.linspace(-0.05, 0.05, 41)))
     if extra:
         T = np.unique(np.concatenate([T] + extra))
         T = T[(T >= T_min) & (T <= T_max)]
     return steady_state(e1, e2, T, phi, v_c)
+
+
+# ----------------------------------------------------------------------------- time dependence
+# The moment equations (dyn_eqs) of the paper with Grad's Λ_αβ = ζ nT δ_αβ + ν (P_αβ − nT δ_αβ):
+#   dT/dt    = −(2/3n) γ̇ P_xy − ζ T
+#   dΔT/dt   = −(2/n)  γ̇ P_xy − ν ΔT
+#   dP_xy/dt = −γ̇ n (T − ΔT/3) − ν P_xy
+# (P_yy = P_zz = n(T − ΔT/3) is kept by these equations; a difference P_yy − P_zz would decay at
+# rate ν, the one mode left out here.) Their fixed points are :func:`steady_state`. Integration in
+# time (imposed γ̇(t) or imposed stress, ramps) is in :mod:`granshear.dynamics`.
+CONTROLS = ("rate", "stress")
+
+
+def rates_and_slopes(e1, e2, T, phi=0.01, v_c=1.0, chi=1.0):
+    """(ζ, ν, dζ/dT, dν/dT) at ``T``, closed form (x = v_c²/4T, dx/dT = −x/T)."""
+    T = check_T(T)
+    v_c = check_positive("v_c", v_c)
+    x = _x(T, v_c)
+    z = zeta(e1, e2, T, phi, v_c, chi)
+    w = nu(e1, e2, T, phi, v_c, chi)
+    d5, d71, d72 = _omega_derivatives(e1, e2, x)
+    pre = check_chi(chi) * number_density(phi) * np.sqrt(T) * x / T
+    dz = 0.5 * z / T - pre * A_ZETA * d5
+    dw = 0.5 * w / T - pre * A_NU * (d71 + 1.5 * d72)
+    return z, w, dz, dw
+
+
+def _check_control(control) -> str:
+    if control not in CONTROLS:
+        raise ValueError(f"control must be 'rate' (gamma_dot fixed) or 'stress' (P_xy fixed), "
+                         f"got {control!r}")
+    return control
+
+
+def moment_rhs(e1, e2, T, dT, P_xy, gamma_dot, phi=0.01, v_c=1.0, chi=1.0):
+    """(dT/dt, dΔT/dt, dP_xy/dt) of Grad's moment equations at the state (T, ΔT, P_xy) under the
+    shear rate ``gamma_dot`` (broadcast). Any 0 < e <= 1 (elastic: viscous heating only)."""
+    check_e("e1", e1), check_e("e2", e2)
+    n = number_density(phi)
+    z = zeta(e1, e2, T, phi, v_c, chi)
+    w = nu(e1, e2, T, phi, v_c, chi)
+    T, dT, P_xy, g = (np.asarray(a, dtype=float) for a in (T, dT, P_xy, gamma_dot))
+    heat = -g * P_xy / n
+    return (2.0 / 3.0 * heat - z * T, 2.0 * heat - w * dT, -g * n * (T - dT / 3.0) - w * P_xy)
+
+
+def moment_jacobian(e1, e2, T, dT, P_xy, gamma_dot, *, control="rate", phi=0.01, v_c=1.0,
+                    chi=1.0):
+    """Jacobian of the moment equations at any state, closed form; shape ``T.shape + (k, k)``.
+
+    ``control="rate"``: variables (T, ΔT, P_xy) at fixed γ̇, k = 3. ``control="stress"``:
+    variables (T, ΔT) with P_xy held fixed and γ̇ following from dP_xy/dt = 0,
+    γ̇ = −ν P_xy / (n (T − ΔT/3)), k = 2 (``gamma_dot`` is then ignored: it is that function).
+    """
+    _check_control(control)
+    check_e("e1", e1), check_e("e2", e2)
+    n = number_density(phi)
+    T, dT, P_xy, g = np.broadcast_arrays(*(np.asarray(a, dtype=float)
+                                           for a in (T, dT, P_xy, gamma_dot)))
+    z, w, dz, dw = rates_and_slopes(e1, e2, T, phi, v_c, chi)
+    a11 = -(z + T * dz)
+    if control == "rate":
+        J = np.empty(T.shape + (3, 3))
+        J[..., 0, :] = np.stack([a11, 0.0 * T, -2.0 / (3.0 * n) * g], axis=-1)
+        J[..., 1, :] = np.stack([-dw * dT, -w, -2.0 / n * g], axis=-1)
+        J[..., 2, :] = np.stack([-g * n - dw * P_xy, g * n / 3.0, -w], axis=-1)
+        return J
+    Q = T - dT / 3.0                      # P_yy / n
+    sig = -P_xy
+    g = w * sig / (n * Q)
+    g_T = sig / n * (dw / Q - w / Q**2)
+    g_dT = sig * w / (3.0 * n * Q**2)
+    J = np.empty(T.shape + (2, 2))
+    J[..., 0, :] = np.stack([2.0 * sig / (3.0 * n) * g_T + a11, 2.0 * sig / (3.0 * n) * g_dT], -1)
+    J[..., 1, :] = np.stack([2.0 * sig / n * g_T - dw * dT, 2.0 * sig / n * g_dT - w], -1)
+    return J
+
+
+def stability(e1, e2, T, *, control="rate", phi=0.01, v_c=1.0, chi=1.0) -> np.ndarray:
+    """Eigenvalues (units v_c/d) of the moment equations linearised about the steady state of
+    temperature ``T`` (vectorised: shape ``T.shape + (k,)``, complex, sorted by decreasing real
+    part, of a complex pair the one with Im > 0 first; ``[..., 0]`` is the leading one: the state
+    is linearly stable iff its real part is < 0).
+
+    ``control="rate"`` (γ̇ held at γ̇(T)): three eigenvalues, of (T, ΔT, P_xy). The leading one is
+    real near the S-shape and changes sign exactly at the folds (det J ∝ dγ̇/dT): the middle
+    branch, dγ̇/dT < 0, is unstable. The other two are a complex pair −ν ± i√(2/3) γ̇ at leading
+    order (the shear rotating ΔT into P_xy).
+    ``control="stress"`` (P_xy held at P_xy(T), γ̇ follows): two eigenvalues, of (T, ΔT).
+    The left-out mode P_yy − P_zz decays at −ν under either control.
+    """
+    ss = steady_state(e1, e2, T, phi, v_c, chi)
+    J = moment_jacobian(e1, e2, ss.T, ss.dT, ss.P_xy, ss.gamma_dot, control=control, phi=phi,
+                        v_c=v_c, chi=chi)
+    lam = np.linalg.eigvals(J).astype(complex)  # a real J: conjugate pairs exactly
+    order = np.lexsort((-lam.imag, -lam.real), axis=-1)
+    return np.take_along_axis(lam, order, axis=-1)
+
+
+def relaxation_time(e1, e2, T, *, control="rate", phi=0.01, v_c=1.0, chi=1.0) -> np.ndarray:
+    """−1/Re λ_0 of :func:`stability`: the time over which the slowest mode (near the folds: T and
+    the stress following it along the curve) relaxes to the steady state of temperature ``T``.
+    Infinite at a fold under rate control (critical slowing down); negative on an unstable state
+    (then its magnitude is the growth time)."""
+    lead = stability(e1, e2, T, control=control, phi=phi, v_c=v_c, chi=chi)[..., 0].real
+    with np.errstate(divide="ignore"):
+        return -1.0 / lead

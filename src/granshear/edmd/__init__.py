@@ -4,7 +4,9 @@
 - :mod:`.calendar`  the event calendar: a Paul calendar queue
 - :mod:`.system`    :class:`System`: state, set-up, chunked driver, state access
 - :mod:`.reference` brute-force O(N^2) reference engine for tests
-- :mod:`.shear`     :func:`run_shear`: one steady-shear run -> ShearRunResult
+- :mod:`.shear`     :func:`run_shear`: one steady-shear run -> ShearRunResult, its analysis
+The sampling loop, the error-target stop rule and the result's common parts are
+:mod:`granshear.drive`'s, shared with the DSMC (:mod:`granshear.dsmc` has the same layout).
 """
 from .system import InelasticCollapseError, System, box_side, chi_cs, enskog_collision_frequency
 

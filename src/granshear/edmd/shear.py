@@ -16,6 +16,12 @@ S-shape, where the former fixed 20-block estimate was measured to be 3.5-10x too
 bench_trade_md.py). The stresses (η, P_xy, ...) follow T on the slow time scale under fast virial
 noise: their error is that of their regression on T plus the residual's
 (:func:`granshear.stats.mean_sem_following`).
+
+The run's steps: :func:`check_args` and :func:`run_options` (validate), :class:`ShearRun` (build
+the system; advance and record one sample; the per-sample series; :func:`analyse`; the result:
+run information, steady averages, homogeneity, Gaussian and Grad references). The sample loop,
+its stop rule (``rel_error``) and the common parts of the result are :mod:`granshear.drive`'s,
+shared with the DSMC.
 """
 from __future__ import annotations
 
@@ -24,7 +30,7 @@ import time
 
 import numpy as np
 
-from granshear import theory
+from granshear import drive, theory
 from granshear.progress import Progress
 from granshear.restitution import StepRestitution, check_positive
 from granshear.simresult import ShearRunResult
@@ -41,46 +47,63 @@ MAX_CPP = 1e9
 
 
 # ============================================================================ validation
-def _check_number(name, value, lo, hi, lo_open=False, allowed=""):
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number in {allowed}, got {value!r}") from None
-    ok = np.isfinite(v) and (v > lo if lo_open else v >= lo) and v <= hi
-    if not ok:
-        raise ValueError(f"{name} must be finite and in {allowed}, got {value!r}")
-    return v
-
-
 def check_args(e1, e2, gamma_dot, n_particles, collisions_per_particle, phi, T_init, seed):
     law = StepRestitution(e1, e2)
-    if isinstance(n_particles, bool) or not isinstance(n_particles, (int, np.integer)):
-        if not (isinstance(n_particles, float) and float(n_particles).is_integer()):
-            raise ValueError(f"n_particles must be an integer in [2, {MAX_PARTICLES}], "
-                             f"got {n_particles!r}")
-    N = int(n_particles)
-    if not (2 <= N <= MAX_PARTICLES):
-        raise ValueError(f"n_particles must be in [2, {MAX_PARTICLES}], got {n_particles!r}")
-    phi = _check_number("phi", phi, 0.0, 0.3, lo_open=True, allowed="(0, 0.3]")
-    gamma_dot = _check_number("gamma_dot", gamma_dot, 0.0, 1e6, allowed="[0, 1e6]")
-    cpp = _check_number("collisions_per_particle", collisions_per_particle, 0.0, MAX_CPP,
-                        lo_open=True, allowed=f"(0, {MAX_CPP:g}]")
+    N = drive.check_int("n_particles", n_particles, 2, MAX_PARTICLES)
+    phi = drive.check_range("phi", phi, 0.0, 0.3)
+    gamma_dot = drive.check_range("gamma_dot", gamma_dot, 0.0, 1e6, lo_open=False)
+    cpp = drive.check_range("collisions_per_particle", collisions_per_particle, 0.0, MAX_CPP)
     if T_init is not None:
-        T_init = _check_number("T_init", T_init, 0.0, 1e12, lo_open=True, allowed="(0, 1e12]")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or int(seed) < 0:
-        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+        T_init = drive.check_range("T_init", T_init, 0.0, 1e12)
+    seed = drive.check_int("seed", seed, 0)
     L = (N * math.pi / 6.0 / phi) ** (1.0 / 3.0)
     if L < 5.0:
         nmin = math.ceil(125.0 * 6.0 * phi / math.pi)
         raise ValueError(f"n_particles must be >= {nmin} at phi={phi}: the box side "
                          f"L = {L:.3g} d is below the 5 d the sheared cell lists need")
-    budget = int(round(N * cpp))
-    if budget < 1:
-        raise ValueError(f"collisions_per_particle={collisions_per_particle!r} gives no collision "
-                         f"for n_particles={N}")
-    return law, N, cpp, phi, gamma_dot, T_init, int(seed), budget
+    budget = drive.budget_of(N, cpp)
+    return law, N, cpp, phi, gamma_dot, T_init, seed, budget
 
 
+def start_temperature(law, gamma_dot, phi, T_init):
+    """(T_init, T_grad): the given T_init, or Grad's steady T at gamma_dot when it is unique
+    (then also T_grad); ValueError when there is none to take (elastic, cooling, bistable)."""
+    if T_init is not None:
+        return T_init, None
+    if law.is_elastic:
+        raise ValueError("T_init is required for an elastic gas (e1 = e2 = 1): it has no "
+                         "steady temperature under shear")
+    if gamma_dot == 0.0:
+        raise ValueError("T_init is required when gamma_dot = 0 (a cooling gas has no "
+                         "steady temperature)")
+    T = theory.unique_temperature(law.e1, law.e2, gamma_dot, phi)
+    return T, T
+
+
+def run_options(extra: dict, N: int, T_init: float, phi: float) -> dict:
+    """The extra keywords of :func:`run_shear`, checked, with their defaults."""
+    drive.check_keywords(extra, _ALLOWED_EXTRA, "edmd.run_shear")
+    opt = dict(log_every=check_positive("log_every", extra.get("log_every", 10.0)),
+               keep_series=bool(extra.get("keep_series", False)),
+               progress_desc=extra.get("progress_desc"))
+    cell_size = extra.get("cell_size", None)
+    if cell_size is not None:
+        cell_size = drive.check_range("cell_size", cell_size, 1.0, 1e6, lo_open=False)
+    opt["cell_size"] = cell_size
+    n_bins = extra.get("n_bins", None)
+    if n_bins is None:
+        n_bins = int(max(4, min(16, N // 50)))
+    opt["n_bins"] = int(drive.check_range("n_bins", n_bins, 1, 1000, lo_open=False))
+    opt["max_samples"] = int(drive.check_range("max_samples", extra.get("max_samples", 2_000_000),
+                                               10, 1e8, lo_open=False))
+    sample_dt = extra.get("sample_dt", None)
+    if sample_dt is None:
+        sample_dt = 0.5 / enskog_collision_frequency(T_init, phi)
+    opt["sample_dt"] = drive.check_range("sample_dt", sample_dt, 0.0, 1e12)
+    return opt
+
+
+# ============================================================================ theory
 def grad_temperatures(e1, e2, gamma_dot, phi):
     """Grad's steady temperatures at gamma_dot (sorted), from granshear.theory."""
     return np.asarray(theory.temperatures_at(e1, e2, gamma_dot, phi), dtype=float)
@@ -222,114 +245,16 @@ def homogeneity(counts, vxsum, N, T, flags, zmax=5.0):
     return ok, prof
 
 
-# ============================================================================ public
-def run_shear(e1, e2, gamma_dot, *, n_particles, collisions_per_particle, phi=0.01, T_init=None,
-              seed=0, **extra) -> ShearRunResult:
-    """Event-driven MD of N hard spheres under Lees–Edwards shear with the step restitution law.
 
-    Parameters (reduced units m = d = v_c = 1, see :mod:`granshear`)
-    ----------
-    e1, e2 : restitution below / above v_c, each in (0, 1]
-    gamma_dot : shear rate in [0, 1e6]
-    n_particles : N in [2, 1e7] (and a box side >= 5 d)
-    collisions_per_particle : the run makes N * collisions_per_particle collisions in total,
-        transient included
-    phi : volume fraction in (0, 0.3]
-    T_init : initial temperature of the Maxwellian peculiar velocities; None -> Grad's steady T
-        at gamma_dot when unique, otherwise ValueError (choose a branch)
-    seed : non-negative int; same seed -> same result bit for bit
-    extra keywords: cell_size (target cell side in d), sample_dt (time per sample), n_bins (y
-        profile bins), log_every (s), keep_series (put the per-sample series in extra),
-        progress_desc, max_samples
 
-    Raises InelasticCollapseError (a RuntimeError) when the event rate diverges.
-    """
-    bad = sorted(set(extra) - set(_ALLOWED_EXTRA))
-    if bad:
-        raise ValueError(f"unknown keyword(s) {bad} for edmd.run_shear; allowed: "
-                         f"{list(_ALLOWED_EXTRA)}")
-    law, N, cpp, phi, gamma_dot, T_init, seed, budget = check_args(
-        e1, e2, gamma_dot, n_particles, collisions_per_particle, phi, T_init, seed)
-    log_every = check_positive("log_every", extra.get("log_every", 10.0))
-    cell_size = extra.get("cell_size", None)
-    if cell_size is not None:
-        cell_size = _check_number("cell_size", cell_size, 1.0, 1e6, allowed="[1, 1e6]")
-    n_bins = extra.get("n_bins", None)
-    if n_bins is None:
-        n_bins = int(max(4, min(16, N // 50)))
-    n_bins = int(_check_number("n_bins", n_bins, 1, 1000, allowed="[1, 1000]"))
-    max_samples = int(_check_number("max_samples", extra.get("max_samples", 2_000_000), 10, 1e8,
-                                    allowed="[10, 1e8]"))
-    flags: list[str] = []
-    T_grad = None
-    if T_init is None:
-        if law.is_elastic:
-            raise ValueError("T_init is required for an elastic gas (e1 = e2 = 1): it has no "
-                             "steady temperature under shear")
-        if gamma_dot == 0.0:
-            raise ValueError("T_init is required when gamma_dot = 0 (a cooling gas has no "
-                             "steady temperature)")
-        T_init = T_grad = theory.unique_temperature(law.e1, law.e2, gamma_dot, phi)
-    sample_dt = extra.get("sample_dt", None)
-    if sample_dt is None:
-        sample_dt = 0.5 / enskog_collision_frequency(T_init, phi)
-    sample_dt = _check_number("sample_dt", sample_dt, 0.0, 1e12, lo_open=True,
-                              allowed="(0, 1e12]")
+# ============================================================================ the engine's part
+_STEADY_KEYS = drive.MEANS + ("P_xy_kinetic", "P_xy_collisional", "t_transient",
+                              "n_collisions_steady")
 
-    t0 = time.perf_counter()
-    sysm = System(N, phi=phi, gamma_dot=gamma_dot, e1=law.e1, e2=law.e2, T_init=T_init,
-                  seed=seed, cell_size=cell_size)
-    V = sysm.L ** 3
-    # a box smaller than a mean free path is a Knudsen gas, not the uniform dilute state of the
-    # theory (at φ = 0.01: N below ~30); the run goes on, but says so
-    mfp = 1.0 / (math.sqrt(2.0) * math.pi * (6.0 * phi / math.pi) * chi_cs(phi))
-    if sysm.L < mfp:
-        flags.append(f"box_smaller_than_mean_free_path(L={sysm.L:.3g}, mfp={mfp:.3g})")
-    desc = extra.get("progress_desc") or (f"edmd e=({law.e1:g},{law.e2:g}) gd={gamma_dot:g} "
-                                          f"N={N}")
-    prog = Progress(budget, desc, unit="coll", log_every=log_every)
-    cap = 1024
-    S = np.zeros((cap, 16))        # per-sample: dt, acc[0:15]
-    prof_c = np.zeros((cap, n_bins))
-    prof_v = np.zeros((cap, n_bins))
-    ns = 0
-    idle = 0
-    stopped = None
-    n_events = 0.0
-    while sysm.n_collisions < budget:
-        st = sysm.advance(sample_dt, budget - sysm.n_collisions)
-        if st != K.ST_TSTOP:
-            break                        # budget reached inside this sample: drop the partial
-        sysm.sync(sample_dt)
-        a = sysm.read_acc()
-        n_events += a[K.A_NCOLL] + a[K.A_NCROSS] + a[K.A_NINVALID] + a[K.A_NSHIFT]
-        if ns >= cap:
-            cap *= 2
-            S = np.concatenate([S, np.zeros_like(S)])
-            prof_c = np.concatenate([prof_c, np.zeros_like(prof_c)])
-            prof_v = np.concatenate([prof_v, np.zeros_like(prof_v)])
-        S[ns, 0] = sample_dt
-        S[ns, 1:] = a[:15]
-        K.y_profile(sysm.pos, sysm.vel, gamma_dot, sysm.L, n_bins, prof_c[ns], prof_v[ns])
-        ns += 1
-        Tcur = (a[K.A_KXX] + a[K.A_KYY] + a[K.A_KZZ]) / (3.0 * N * sample_dt)
-        prog.update(sysm.n_collisions, T=float(Tcur), t=float(sysm.time))
-        idle = idle + 1 if a[K.A_NCOLL] == 0 else 0
-        if idle >= 1000:
-            stopped = "stalled:no_collisions_in_1000_samples"
-            break
-        if ns >= max_samples:
-            stopped = f"stopped:max_samples={max_samples}"
-            break
-    if st != K.ST_TSTOP:
-        sysm.sync()
-        a = sysm.read_acc()
-        n_events += a[K.A_NCOLL] + a[K.A_NCROSS] + a[K.A_NINVALID] + a[K.A_NSHIFT]
-    wall = time.perf_counter() - t0
-    if stopped:
-        flags.append(stopped)
-    S = S[:ns]
-    series = {
+
+def sample_series(S: np.ndarray, N: int, V: float) -> dict:
+    """The per-sample series from the sample table S (rows: dt, then the kernel's accumulators)."""
+    return {
         "dt": S[:, 0],
         "T": (S[:, 1 + K.A_KXX] + S[:, 1 + K.A_KYY] + S[:, 1 + K.A_KZZ]) / (3.0 * N * S[:, 0]),
         "Pk": S[:, 1 + np.array([K.A_KXX, K.A_KYY, K.A_KZZ, K.A_KXY])] / (V * S[:, :1]),
@@ -338,93 +263,239 @@ def run_shear(e1, e2, gamma_dot, *, n_particles, collisions_per_particle, phi=0.
         "n_above": S[:, 1 + K.A_NABOVE],
         "e_lost": S[:, 1 + K.A_ELOST],
     }
-    res = ShearRunResult(engine="edmd", e1=law.e1, e2=law.e2, gamma_dot=gamma_dot, phi=phi,
-                         n_particles=N, seed=seed, T_init=T_init)
-    res.n_collisions = sysm.n_collisions
-    res.wall_seconds = wall
-    res.t_total = sysm.time
-    ex = dict(e1=law.e1, e2=law.e2, gamma_dot=gamma_dot, n_particles=N,
-              collisions_per_particle=cpp, phi=phi, T_init=T_init, seed=seed,
-              rng="numpy default_rng(seed): positions (random sequential insertion), "
-                  "then Maxwellian velocities",
-              box_L=sysm.L, n_cells_per_side=sysm.nc, cell_side=sysm.ell, sample_dt=sample_dt,
-              n_samples=ns, strain_total=float(sysm.strain),
-              collisions_per_second=res.n_collisions / max(wall, 1e-12),
-              events_per_collision=n_events / max(res.n_collisions, 1))
-    if T_grad is not None:
-        ex["T_grad_init"] = T_grad
-    if ns < 10:
-        flags.append(f"too_few_samples:{ns}")
-        res.flags = flags + ["not_steady"]
-        res.steady = False
-        if ns:
-            res.T = float(np.mean(series["T"]))
+
+
+class ShearRun:
+    """An EDMD shear run as a :mod:`granshear.drive` engine: one ``advance`` is one sample of
+    duration ``sample_dt`` (exact time averages over it, plus the y profiles at its end)."""
+
+    name = "edmd"
+    min_samples = 10           # fewer: no averages (flagged too_few_samples)
+    idle_limit = 1000          # samples without a collision before the run is called stalled
+
+    def __init__(self, law, N, cpp, phi, gamma_dot, T_init, T_grad, seed, budget, opt):
+        self.law, self.n_particles, self.cpp, self.phi = law, N, cpp, phi
+        self.gamma_dot, self.T_init, self.T_grad, self.seed = gamma_dot, T_init, T_grad, seed
+        self.budget, self.opt = budget, opt
+        self.sample_dt, self.n_bins = opt["sample_dt"], opt["n_bins"]
+        self.flags: list[str] = []
+        self.t0 = time.perf_counter()
+        self.sys = System(N, phi=phi, gamma_dot=gamma_dot, e1=law.e1, e2=law.e2, T_init=T_init,
+                          seed=seed, cell_size=opt["cell_size"])
+        self.V = self.sys.L ** 3
+        # a box smaller than a mean free path is a Knudsen gas, not the uniform dilute state of
+        # the theory (at φ = 0.01: N below ~30); the run goes on, but says so
+        mfp = 1.0 / (math.sqrt(2.0) * math.pi * (6.0 * phi / math.pi) * chi_cs(phi))
+        if self.sys.L < mfp:
+            self.flags.append(f"box_smaller_than_mean_free_path(L={self.sys.L:.3g}, "
+                              f"mfp={mfp:.3g})")
+        desc = opt["progress_desc"] or (f"edmd e=({law.e1:g},{law.e2:g}) gd={gamma_dot:g} "
+                                        f"N={N}")
+        self.prog = Progress(budget, desc, unit="coll", log_every=opt["log_every"])
+        cap = 1024
+        self.S = np.zeros((cap, 16))        # per-sample: dt, acc[0:15]
+        self.prof_c = np.zeros((cap, self.n_bins))
+        self.prof_v = np.zeros((cap, self.n_bins))
+        self.n_samples = 0
+        self.idle = 0
+        self.n_events = 0.0
+        self.st = K.ST_TSTOP
+        self.wall_seconds = math.nan
+
+    @property
+    def n_collisions(self) -> int:
+        return self.sys.n_collisions
+
+    def _count_events(self, a) -> None:
+        self.n_events += a[K.A_NCOLL] + a[K.A_NCROSS] + a[K.A_NINVALID] + a[K.A_NSHIFT]
+
+    def _grow(self) -> None:
+        self.S = np.concatenate([self.S, np.zeros_like(self.S)])
+        self.prof_c = np.concatenate([self.prof_c, np.zeros_like(self.prof_c)])
+        self.prof_v = np.concatenate([self.prof_v, np.zeros_like(self.prof_v)])
+
+    def advance(self):
+        """One sample; a sample the budget ends inside is dropped (``finish`` syncs the rest)."""
+        sysm, N, dt = self.sys, self.n_particles, self.sample_dt
+        if sysm.n_collisions >= self.budget:
+            return drive.BUDGET
+        self.st = sysm.advance(dt, self.budget - sysm.n_collisions)
+        if self.st != K.ST_TSTOP:
+            return drive.BUDGET
+        sysm.sync(dt)
+        a = sysm.read_acc()
+        self._count_events(a)
+        ns = self.n_samples
+        if ns >= self.S.shape[0]:
+            self._grow()
+        self.S[ns, 0] = dt
+        self.S[ns, 1:] = a[:15]
+        K.y_profile(sysm.pos, sysm.vel, self.gamma_dot, sysm.L, self.n_bins, self.prof_c[ns],
+                    self.prof_v[ns])
+        self.n_samples = ns = ns + 1
+        Tcur = (a[K.A_KXX] + a[K.A_KYY] + a[K.A_KZZ]) / (3.0 * N * dt)
+        self.prog.update(sysm.n_collisions, T=float(Tcur), t=float(sysm.time))
+        self.idle = self.idle + 1 if a[K.A_NCOLL] == 0 else 0
+        if self.idle >= self.idle_limit:
+            return f"stalled:no_collisions_in_{self.idle_limit}_samples"
+        if ns >= self.opt["max_samples"]:
+            return f"stopped:max_samples={self.opt['max_samples']}"
+        return None
+
+    def finish(self) -> None:
+        if self.st != K.ST_TSTOP:         # stopped inside a sample: bring all to its end
+            self.sys.sync()
+            self._count_events(self.sys.read_acc())
+        self.wall_seconds = time.perf_counter() - self.t0
+
+    def series(self) -> dict:
+        return sample_series(self.S[:self.n_samples], self.n_particles, self.V)
+
+    def analyse(self, flags: list) -> dict:
+        return analyse(self.series(), self.n_particles, self.V, self.gamma_dot, flags,
+                       e1=self.law.e1, e2=self.law.e2)
+
+    # ------------------------------------------------------------------ the result, step by step
+    def result(self, an: dict | None) -> ShearRunResult:
+        series = self.series()
+        res = drive.new_result("edmd", self.law, self.gamma_dot, self.phi, self.n_particles,
+                               self.seed, self.T_init)
+        res.n_collisions = self.sys.n_collisions
+        res.wall_seconds = self.wall_seconds
+        res.t_total = self.sys.time
+        ex = self.run_info(res)
+        flags = self.flags
+        if an is None:
+            flags.append(f"too_few_samples:{self.n_samples}")
+            res.flags = flags + ["not_steady"]
+            res.steady = False
+            if self.n_samples:
+                res.T = float(np.mean(series["T"]))
+            res.extra = ex
+            self.prog.close(T=res.T)
+            return res
+        drive.copy_means(res, an, _STEADY_KEYS)
+        if self.gamma_dot == 0.0:
+            res.eta = res.eta_err = math.nan
+        res.steady = bool(an["steady"])
+        if not res.steady:
+            flags.append("not_steady")
+        i0 = an["i0"]
+        res.homogeneous, prof = homogeneity(self.prof_c[i0:self.n_samples],
+                                            self.prof_v[i0:self.n_samples], self.n_particles,
+                                            res.T, flags)
+        ex.update(self.steady_info(an, series, res, prof))
+        ex.update(self.references(an, res))
+        if self.opt["keep_series"]:
+            ex["series"] = {k: (v.tolist()) for k, v in series.items()}
+        res.flags = flags
         res.extra = ex
-        prog.close(T=res.T)
+        self.prog.close(T=res.T, collisions=res.n_collisions)
         return res
-    an = analyse(series, N, V, gamma_dot, flags, e1=law.e1, e2=law.e2)
-    for k in ("T", "T_err", "dT", "dT_err", "eta", "eta_err", "P_xy", "P_xy_err",
-              "P_xy_kinetic", "P_xy_collisional", "P_yy_minus_P_zz", "P_yy_minus_P_zz_err",
-              "collision_frequency", "collision_frequency_err", "fraction_above",
-              "fraction_above_err", "zeta", "zeta_err", "t_transient", "n_collisions_steady"):
-        setattr(res, k, an[k])
-    if gamma_dot == 0.0:
-        res.eta = res.eta_err = math.nan
-    res.steady = bool(an["steady"])
-    if not res.steady:
-        flags.append("not_steady")
-    i0 = an["i0"]
-    hom, prof = homogeneity(prof_c[i0:ns], prof_v[i0:ns], N, res.T, flags)
-    res.homogeneous = hom
-    nd = N / V
-    chi = chi_cs(phi)
-    ex.update(
-        i_transient=i0, drift_z_T=an.get("drift_z_T", math.nan), profiles=prof,
-        tau_relax_T=an["tau_relax_T"], tau_floor_samples=an["tau_floor_samples"],
-        P_xy_kinetic_err=an["P_xy_kinetic_err"],
-        P_xy_collisional_err=an["P_xy_collisional_err"],
-        P_yy_minus_P_zz_kinetic=an["P_yy_minus_P_zz_kinetic"],
-        P_yy_minus_P_zz_kinetic_err=an["P_yy_minus_P_zz_kinetic_err"],
-        dT_total=an["dT_total"], dT_total_err=an["dT_total_err"],
-        eta_kinetic=(-an["P_xy_kinetic"] / gamma_dot) if gamma_dot > 0 else math.nan,
-        n_density=nd, chi_cs=chi,
-        fraction_above_maxwell=math.exp(-1.0 / (4.0 * res.T)) if res.T > 0 else math.nan,
-        collision_frequency_enskog=enskog_collision_frequency(res.T, phi) if res.T > 0
-        else math.nan,
-        zeta_balance=(-2.0 * gamma_dot * res.P_xy / (3.0 * nd * res.T)) if res.T > 0
-        else math.nan,
-        series_summary=dict(T_first=float(series["T"][0]), T_last=float(series["T"][-1]),
-                            T_min=float(series["T"].min()), T_max=float(series["T"].max())),
-    )
-    pk = an["Pk_mean"] / nd
-    theta = np.array([[pk[0], pk[3], 0.0], [pk[3], pk[1], 0.0], [0.0, 0.0, pk[2]]])
-    fr_an, zr_an = anisotropic_gaussian(theta, law.e1, law.e2, law.v_c)
-    ex["fraction_above_anisotropic_gaussian"] = fr_an
-    ex["zeta_anisotropy_factor"] = zr_an
-    if not law.is_elastic and res.T > 0:
+
+    def run_info(self, res) -> dict:
+        """Parameters and bookkeeping of the run (whatever its analysis)."""
+        law, sysm = self.law, self.sys
+        ex = dict(e1=law.e1, e2=law.e2, gamma_dot=self.gamma_dot, n_particles=self.n_particles,
+                  collisions_per_particle=self.cpp, phi=self.phi, T_init=self.T_init,
+                  seed=self.seed,
+                  rng="numpy default_rng(seed): positions (random sequential insertion), "
+                      "then Maxwellian velocities",
+                  box_L=sysm.L, n_cells_per_side=sysm.nc, cell_side=sysm.ell,
+                  sample_dt=self.sample_dt, n_samples=self.n_samples,
+                  strain_total=float(sysm.strain),
+                  collisions_per_second=res.n_collisions / max(res.wall_seconds, 1e-12),
+                  events_per_collision=self.n_events / max(res.n_collisions, 1))
+        if self.T_grad is not None:
+            ex["T_grad_init"] = self.T_grad
+        return ex
+
+    def steady_info(self, an, series, res, prof) -> dict:
+        """The steady part's further averages, profiles and the measured balances."""
+        gamma_dot, phi = self.gamma_dot, self.phi
+        nd = self.n_particles / self.V
+        return dict(
+            i_transient=an["i0"], drift_z_T=an.get("drift_z_T", math.nan), profiles=prof,
+            tau_relax_T=an["tau_relax_T"], tau_floor_samples=an["tau_floor_samples"],
+            P_xy_kinetic_err=an["P_xy_kinetic_err"],
+            P_xy_collisional_err=an["P_xy_collisional_err"],
+            P_yy_minus_P_zz_kinetic=an["P_yy_minus_P_zz_kinetic"],
+            P_yy_minus_P_zz_kinetic_err=an["P_yy_minus_P_zz_kinetic_err"],
+            dT_total=an["dT_total"], dT_total_err=an["dT_total_err"],
+            eta_kinetic=(-an["P_xy_kinetic"] / gamma_dot) if gamma_dot > 0 else math.nan,
+            n_density=nd, chi_cs=chi_cs(phi),
+            fraction_above_maxwell=math.exp(-1.0 / (4.0 * res.T)) if res.T > 0 else math.nan,
+            collision_frequency_enskog=enskog_collision_frequency(res.T, phi) if res.T > 0
+            else math.nan,
+            zeta_balance=(-2.0 * gamma_dot * res.P_xy / (3.0 * nd * res.T)) if res.T > 0
+            else math.nan,
+            series_summary=dict(T_first=float(series["T"][0]), T_last=float(series["T"][-1]),
+                                T_min=float(series["T"].min()),
+                                T_max=float(series["T"].max())),
+        )
+
+    def references(self, an, res) -> dict:
+        """The anisotropic-Gaussian collision statistics at the measured stress and Grad's theory
+        at the measured T (Boltzmann and with the Enskog factor), with measured/theory ratios."""
+        law, gamma_dot, phi = self.law, self.gamma_dot, self.phi
+        nd = self.n_particles / self.V
+        chi = chi_cs(phi)
+        ex = {}
+        pk = an["Pk_mean"] / nd
+        theta = np.array([[pk[0], pk[3], 0.0], [pk[3], pk[1], 0.0], [0.0, 0.0, pk[2]]])
+        fr_an, zr_an = anisotropic_gaussian(theta, law.e1, law.e2, law.v_c)
+        ex["fraction_above_anisotropic_gaussian"] = fr_an
+        ex["zeta_anisotropy_factor"] = zr_an
+        if law.is_elastic or not res.T > 0:
+            return ex
         try:
             ex["zeta_theory_at_T"] = float(theory.zeta(law.e1, law.e2, res.T, phi))
             ex["zeta_theory_at_T_chi"] = float(theory.zeta(law.e1, law.e2, res.T, phi, chi=chi))
             ex["zeta_anisotropic_gaussian_chi"] = ex["zeta_theory_at_T_chi"] * zr_an
             if gamma_dot > 0:
-                for tag, c in (("grad", 1.0), ("grad_chi", chi)):
-                    roots = grad_temperatures(law.e1, law.e2, gamma_dot / c, phi)
-                    b = int(np.argmin(np.abs(np.log(roots / res.T))))
-                    g = theory.steady_state(law.e1, law.e2, float(roots[b]), phi, chi=c)
-                    ex[tag] = dict(chi=c, T=float(g.T), dT=float(g.dT), eta=float(g.eta),
-                                   P_xy=float(g.P_xy), zeta=float(g.zeta), nu=float(g.nu),
-                                   branch_index=b, n_branches=int(roots.size),
-                                   all_T=[float(r) for r in roots])
-                    for q in ("T", "dT", "eta"):
-                        gv = float(getattr(g, q))
-                        ex[f"ratio_{q}" + ("" if c == 1.0 else "_chi")] = getattr(res, q) / gv
-                        ex[f"ratio_{q}_err" + ("" if c == 1.0 else "_chi")] = \
-                            getattr(res, q + "_err") / gv
+                measured = {q: getattr(res, q) for q in ("T", "T_err", "dT", "dT_err", "eta",
+                                                         "eta_err")}
+                for tag, c, sfx in (("grad", 1.0, ""), ("grad_chi", chi, "_chi")):
+                    state, ratios = drive.grad_comparison(law.e1, law.e2, gamma_dot, phi,
+                                                          measured, chi=c, suffix=sfx)
+                    ex[tag] = dict(chi=c, **state)
+                    ex.update(ratios)
         except (ImportError, RuntimeError, ValueError, FloatingPointError) as exc:
             ex["theory_error"] = repr(exc)
-    if extra.get("keep_series", False):
-        ex["series"] = {k: (v.tolist()) for k, v in series.items()}
-    res.flags = flags
-    res.extra = ex
-    prog.close(T=res.T, collisions=res.n_collisions)
-    return res
+        return ex
+
+
+# ============================================================================ public
+def run_shear(e1, e2, gamma_dot, *, n_particles, collisions_per_particle, phi=0.01, T_init=None,
+              seed=0, rel_error=None, **extra) -> ShearRunResult:
+    """Event-driven MD of N hard spheres under Lees–Edwards shear with the step restitution law.
+
+    Parameters (reduced units m = d = v_c = 1, see :mod:`granshear`)
+    ----------
+    e1, e2 : restitution below / above v_c, each in (0, 1]
+    gamma_dot : shear rate in [0, 1e6]
+    n_particles : N in [2, 1e7] (and a box side >= 5 d)
+    collisions_per_particle : the run makes N * collisions_per_particle collisions in total,
+        transient included; the cap when ``rel_error`` is set
+    phi : volume fraction in (0, 0.3]
+    T_init : initial temperature of the Maxwellian peculiar velocities; None -> Grad's steady T
+        at gamma_dot when unique, otherwise ValueError (choose a branch)
+    seed : non-negative int; same seed -> same result bit for bit
+    rel_error : None (run to the budget) or a number in (0, 1): stop once the relative one-sigma
+        errors of T* and eta* (T* alone at gamma_dot = 0) are both at or below it
+        (:class:`granshear.drive.ErrorTarget`, checked between samples); flag
+        ``error_target_not_reached`` if the cap comes first
+    extra keywords: cell_size (target cell side in d), sample_dt (time per sample), n_bins (y
+        profile bins), log_every (s), keep_series (put the per-sample series in extra),
+        progress_desc, max_samples
+
+    Raises InelasticCollapseError (a RuntimeError) when the event rate diverges.
+    """
+    drive.check_keywords(extra, _ALLOWED_EXTRA, "edmd.run_shear")
+    rel_error = drive.check_rel_error(rel_error)
+    law, N, cpp, phi, gamma_dot, T_init, seed, budget = check_args(
+        e1, e2, gamma_dot, n_particles, collisions_per_particle, phi, T_init, seed)
+    T_init, T_grad = start_temperature(law, gamma_dot, phi, T_init)
+    opt = run_options(extra, N, T_init, phi)
+    engine = ShearRun(law, N, cpp, phi, gamma_dot, T_init, T_grad, seed, budget, opt)
+    return drive.run(engine, rel_error)

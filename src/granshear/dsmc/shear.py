@@ -1,0 +1,267 @@
+"""One steady-shear DSMC run: :func:`run_shear` -> :class:`granshear.simresult.ShearRunResult`,
+and its analysis (:func:`analyse_shear`). The sampling loop, the stop rule and the result's
+common parts are :mod:`granshear.drive`'s; this module says what a DSMC sample holds and how the
+samples become steady averages with error bars (see :mod:`granshear.dsmc` for the rules)."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from granshear import drive
+from granshear import theory as _th
+from granshear.restitution import check_positive
+from granshear.stats import (drift_z, integrated_autocorrelation_time, ratio_sem, relaxation_floor,
+                             steady_means, steady_start)
+
+from .system import DSMCTrace, build, check_common
+from .theory_refs import (collision_frequency_maxwell, grad_state, number_density,
+                          zeta_theory)
+
+
+# ============================================================================ analysis
+def analyse_shear(tr: DSMCTrace, gamma_dot: float) -> dict:
+    """Steady-state averages of a shear trace (transient by MSER on T, η and ΔT)."""
+    flags: list[str] = []
+    T = tr.T
+    dT = (tr.P[:, 0] - tr.P[:, 1]) / tr.n
+    pxy = tr.P[:, 3]
+    eta = -pxy / gamma_dot
+    pyz = tr.P[:, 1] - tr.P[:, 2]
+    i0, steady = steady_start((("T", T), ("eta", eta), ("dT", dT)), flags)
+    sl = slice(i0, None)
+    # physical relaxation time of T at fixed γ̇: 1/(2 s ζ), s = d ln γ̇/d ln T (1/2 for constant e,
+    # small near the folds of an S-shape): a floor for the autocorrelation time in the errors
+    zeta_m = float(tr.e_loss[sl].sum() / (1.5 * tr.n_particles * tr.T_dt[sl].sum())) \
+        if tr.T_dt[sl].sum() > 0 else math.nan
+    dt_sample = float(np.mean(tr.dt[sl]))
+    tau_floor, tau_relax, s_slope = relaxation_floor(tr.params["e1"], tr.params["e2"],
+                                                     float(np.mean(T[sl])), zeta_m, dt_sample)
+    res = {}
+    # T and ΔT: σ √(2τ/n) with the relaxation floor when blocking finds no plateau. The stresses
+    # follow T slowly under fast noise, and blocking can settle on a plateau of the fast part
+    # alone: at (0.8, 0.99), γ̇* = 0.0142, upper branch (N = 10^4, 2000 collisions/particle,
+    # 8 seeds) η's seed spread was 3.0x its error bar that way. Their error is the regression on
+    # T plus the residual's (stats.mean_sem_following), as in the EDMD.
+    res.update(steady_means(
+        ((name, x[sl]) for name, x in (("dT", dT), ("eta", eta), ("P_xy", pxy),
+                                       ("P_yy_minus_P_zz", pyz), ("a2", tr.a2))),
+        T[sl], flags, tau_floor, slow=("dT",), following=("eta", "P_xy", "P_yy_minus_P_zz")))
+    tau_T, _ = integrated_autocorrelation_time(T[sl])
+    tau_T = max(tau_T, tau_floor)
+    coll_per_sample = float(np.mean(tr.n_coll)) / tr.n_particles
+    res["tau_int_T"] = tau_T * coll_per_sample  # in collisions per particle
+    res["tau_relax_T"] = tau_relax / dt_sample * coll_per_sample if dt_sample > 0 else math.nan
+    res["s_slope"] = s_slope
+    res["n_tau_T"] = T[sl].size / tau_T
+    if res["n_tau_T"] < 50:
+        flags.append(f"short_run:steady_part={res['n_tau_T']:.0f}_tau_int(T)<50")
+    if T[sl].size >= 20:
+        dz = drift_z(T[sl])
+        res["drift_z_T"] = dz
+        if dz > 4.0:
+            steady = False
+            flags.append(f"drift:T(z={dz:.1f})")
+    res["collision_frequency"], res["collision_frequency_err"] = ratio_sem(
+        2.0 * tr.n_coll[sl] / tr.n_particles, tr.dt[sl], flags, "collision_frequency")
+    res["fraction_above"], res["fraction_above_err"] = ratio_sem(
+        tr.n_above[sl], tr.n_coll[sl], flags, "fraction_above", tau_floor)
+    res["zeta"], res["zeta_err"] = ratio_sem(
+        tr.e_loss[sl], 1.5 * tr.n_particles * tr.T_dt[sl], flags, "zeta", tau_floor)
+    res["i0"] = i0
+    res["tau_floor_samples"] = tau_floor
+    res["steady"] = steady and T[sl].size >= 32
+    res["t_transient"] = float(tr.t[i0 - 1]) if i0 > 0 else 0.0
+    res["n_collisions_steady"] = int(tr.n_coll[sl].sum())
+    res["acceptance"] = float(tr.n_coll.sum() / max(tr.n_cand.sum(), 1))
+    res["flags"] = flags
+    return res
+
+
+def _decimated_series(tr: DSMCTrace, gamma_dot: float, n_max: int = 256) -> dict:
+    """Time series of T*, η*, ΔT* block-averaged to at most ``n_max`` points (JSON-friendly, for
+    plots of the transient); t is the end of each block, cpp the collisions per particle done."""
+    k = len(tr.t)
+    m = max(1, int(math.ceil(k / n_max)))
+    nb = k // m
+    if nb == 0:
+        return {}
+    sl = slice(0, nb * m)
+
+    def blk(x):
+        return np.asarray(x[sl], dtype=float).reshape(nb, m).mean(axis=1).tolist()
+
+    cpp = np.cumsum(tr.n_coll) / tr.n_particles
+    return {"t": tr.t[m - 1:nb * m:m].tolist(), "cpp": cpp[m - 1:nb * m:m].tolist(),
+            "T": blk(tr.T), "eta": blk(-tr.P[:, 3] / gamma_dot),
+            "dT": blk((tr.P[:, 0] - tr.P[:, 1]) / tr.n), "samples_per_point": m}
+
+
+
+# ============================================================================ the engine's part
+class ShearRun:
+    """A DSMC shear run as a :mod:`granshear.drive` engine: one ``advance`` is one kernel chunk
+    (~max(2·10^5, 20 N) collisions, many samples)."""
+
+    name = "dsmc"
+    min_samples = 1            # the analysis copes with any non-empty trace
+
+    def __init__(self, sysm, law, gamma_dot, phi, seed, T_init, T_grad, init_P, init, flags,
+                 keep_trace):
+        self.sys, self.law, self.gamma_dot, self.phi = sysm, law, gamma_dot, phi
+        self.seed, self.T_init, self.T_grad = seed, T_init, T_grad
+        self.init = init if init_P is not None else "maxwell"
+        self.flags, self.keep_trace = flags, keep_trace
+        self.n_particles, self.budget = sysm.n_particles, sysm.budget
+
+    @property
+    def n_collisions(self) -> int:
+        return self.sys.n_collisions
+
+    @property
+    def n_samples(self) -> int:
+        return self.sys.k
+
+    def advance(self):
+        if not self.sys.done:
+            self.sys.advance()
+        return drive.BUDGET if self.sys.done else None
+
+    def finish(self) -> None:
+        self.sys.finish()
+
+    def analyse(self, flags: list) -> dict:
+        a = analyse_shear(self.sys.trace(), self.gamma_dot)
+        flags += a["flags"]
+        return a
+
+    def result(self, a: dict):
+        tr = self.sys.trace()
+        law, gamma_dot, phi = self.law, self.gamma_dot, self.phi
+        flags = self.flags
+        if not a["steady"]:
+            flags.append("not_steady")
+        res = drive.new_result("dsmc", law, gamma_dot, phi, tr.n_particles, self.seed, self.T_init)
+        drive.copy_means(res, a)
+        res.P_xy_kinetic = a["P_xy"]
+        res.P_xy_collisional = 0.0
+        res.n_collisions = tr.n_collisions
+        res.n_collisions_steady = a["n_collisions_steady"]
+        res.wall_seconds = tr.wall_seconds
+        res.t_total = float(tr.t[-1])
+        res.t_transient = a["t_transient"]
+        res.steady = bool(a["steady"])
+        res.homogeneous = True  # by construction: the DSMC has no positions
+        res.flags = flags
+        n = tr.n
+        chi = tr.params["chi"]
+        ex = dict(tr.params)
+        ex.update(
+            n_density=n, a2=a["a2"], a2_err=a["a2_err"], n_steps=tr.n_steps, n_samples=len(tr.t),
+            i_transient=a["i0"], acceptance=a["acceptance"],
+            collisions_per_second=tr.n_collisions / max(tr.wall_seconds, 1e-12),
+            drift_z_T=a.get("drift_z_T", math.nan), init=self.init,
+            tau_int_T=a["tau_int_T"], tau_relax_T=a["tau_relax_T"], s_slope=a["s_slope"],
+            n_tau_T=a["n_tau_T"],
+            # Maxwellian references at the measured T
+            fraction_above_maxwell=math.exp(-1.0 / (4.0 * a["T"])),
+            collision_frequency_maxwell=float(collision_frequency_maxwell(a["T"], phi, chi)),
+            zeta_theory_at_T=float(zeta_theory(law.e1, law.e2, a["T"], phi, chi)),
+            # steady energy balance: ζ T = −(2/3n) γ̇ P_xy  (exact in the steady state)
+            zeta_balance=float(-2.0 * gamma_dot * a["P_xy"] / (3.0 * n * a["T"])),
+        )
+        ex["dt_step_mean"] = float(tr.t[-1] / max(tr.n_steps, 1))
+        ex["series"] = _decimated_series(tr, gamma_dot)
+        if self.T_grad is not None:
+            ex["T_grad"] = self.T_grad
+        try:
+            ex["grad"], ratios = drive.grad_comparison(law.e1, law.e2, gamma_dot, phi, a)
+            ex.update(ratios)
+        except (RuntimeError, ValueError, FloatingPointError) as exc:
+            ex["theory_error"] = repr(exc)
+        if self.keep_trace:
+            ex["trace"] = tr
+        res.extra = ex
+        return res
+
+
+# ============================================================================ public: shear
+_ALLOWED_EXTRA = ("dt_factor", "chi", "streaming", "sample_every", "init", "log_every",
+                  "keep_trace")
+
+
+def initial_stress(law, T_init, phi, init, flags):
+    """The initial velocity covariance P/n: Grad's steady stress tensor at T_init for
+    ``init="grad"`` (the imposed γ̇'s own when T_init is on the curve), else None (isotropic)."""
+    if init != "grad" or law.is_elastic:
+        return None
+    try:
+        g = grad_state(law.e1, law.e2, T_init, phi)
+        pxy = g.P_xy / number_density(phi)
+        init_P = np.array([[T_init + 2 * g.dT / 3, pxy, 0.0],
+                           [pxy, T_init - g.dT / 3, 0.0],
+                           [0.0, 0.0, T_init - g.dT / 3]])
+        np.linalg.cholesky(init_P)
+        return init_P
+    except (RuntimeError, np.linalg.LinAlgError, ValueError):
+        flags.append("init:maxwell(grad_unavailable)")
+        return None
+
+
+def run_shear(e1, e2, gamma_dot, *, n_particles, collisions_per_particle, phi=0.01, T_init=None,
+              seed=0, rel_error=None, **extra):
+    """DSMC of the steady uniform shear flow of the dilute (Boltzmann) gas with the step law.
+
+    Parameters (reduced units, see :mod:`granshear`)
+    ----------
+    e1, e2 : restitution below / above v_c, each in (0, 1]
+    gamma_dot : shear rate > 0
+    n_particles : simulated particles (>= 2); statistical error ∝ 1/√(N·collisions)
+    collisions_per_particle : budget n_particles*collisions_per_particle pair collisions for the
+        whole run, transient included (the run stops exactly at the budget); the cap when
+        ``rel_error`` is set
+    phi : volume fraction, n = 6φ/π
+    T_init : initial temperature; None → Grad's steady T at this γ̇ if unique, else ValueError
+    seed : non-negative integer; same seed → same result bit for bit
+    rel_error : None (run to the budget) or a number in (0, 1): stop once the relative one-sigma
+        errors of T* and η* are both at or below it (:class:`granshear.drive.ErrorTarget`,
+        checked between kernel chunks); flag ``error_target_not_reached`` if the cap comes first
+    extra keywords:
+        dt_factor (0.1): Δt = dt_factor / ν_coll(T), in (0, 2]
+        chi (1.0): Enskog factor multiplying the collision rate
+        streaming ("strang"): "strang" | "lie" | "exact" (see :mod:`granshear.dsmc`)
+        sample_every (auto): steps per sample
+        init ("grad"): initial velocities Gaussian with Grad's stress at T_init (anisotropic,
+            shortens the transient) or "maxwell" (isotropic)
+        log_every (10.0): seconds between progress log lines
+        keep_trace (False): put the raw :class:`DSMCTrace` in ``result.extra["trace"]``
+    """
+    drive.check_keywords(extra, _ALLOWED_EXTRA, "dsmc.run_shear")
+    rel_error = drive.check_rel_error(rel_error)
+    dt_factor = extra.get("dt_factor", 0.1)
+    chi = extra.get("chi", 1.0)
+    streaming = extra.get("streaming", "strang")
+    init = extra.get("init", "grad")
+    law, n_particles, cpp, phi, seed, dt_factor, chi, sample_every, _ = check_common(
+        e1, e2, n_particles, collisions_per_particle, phi, seed, dt_factor, chi, streaming,
+        extra.get("sample_every", None))
+    gamma_dot = drive.check_range("gamma_dot", gamma_dot, 0.0, 1e6)
+    if init not in ("grad", "maxwell"):
+        raise ValueError(f"init must be 'grad' or 'maxwell', got {init!r}")
+    log_every = check_positive("log_every", extra.get("log_every", 10.0))
+    if law.is_elastic and T_init is None:
+        raise ValueError("T_init is required for an elastic gas (e1 = e2 = 1): it heats up "
+                         "forever under shear and has no steady temperature")
+    flags: list[str] = []
+    T_grad = None
+    if T_init is None:
+        T_init = T_grad = _th.unique_temperature(law.e1, law.e2, gamma_dot, phi)
+    T_init = check_positive("T_init", T_init)
+    init_P = initial_stress(law, T_init, phi, init, flags)
+    sysm = build(law.e1, law.e2, gamma_dot, n_particles=n_particles, collisions_per_particle=cpp,
+                 phi=phi, T_init=T_init, seed=seed, dt_factor=dt_factor, chi=chi,
+                 streaming=streaming, sample_every=sample_every, init_P=init_P,
+                 log_every=log_every)
+    run = ShearRun(sysm, law, gamma_dot, phi, seed, T_init, T_grad, init_P, init, flags,
+                   extra.get("keep_trace", False))
+    return drive.run(run, rel_error)

@@ -104,7 +104,17 @@ $defs:
         type: number
         exclusiveMinimum: 0
         default: 200
-        description: "a number > 0 (total collisions per particle of one run, transient included)"
+        description: "a number > 0 (total collisions per particle of one run, transient included; the cap with rel_error)"
+      rel_error:
+        type: [number, "null"]
+        exclusiveMinimum: 0
+        exclusiveMaximum: 1
+        default: null
+        description: >-
+          a number with 0 < rel_error < 1, or null (fixed-length runs): each run continues until
+          the relative one-standard-error bars of T* and eta* are both at most rel_error, with
+          collisions_per_particle as its cap (a run reaching the cap is flagged
+          error_target_not_reached)
       seeds:
         type: array
         minItems: 1
@@ -152,6 +162,16 @@ $defs:
         properties:
           edmd: {$ref: "#/$defs/engine_size"}
           dsmc: {$ref: "#/$defs/engine_size"}
+      rel_error:
+        type: [number, "null"]
+        exclusiveMinimum: 0
+        exclusiveMaximum: 1
+        default: null
+        description: >-
+          a number with 0 < rel_error < 1, or null (fixed-length runs): each run continues until
+          the relative one-standard-error bars of T* and eta* are both at most rel_error, with
+          collisions_per_particle as its cap (a run reaching the cap is flagged
+          error_target_not_reached)
       seeds:
         type: array
         minItems: 1

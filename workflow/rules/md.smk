@@ -43,6 +43,7 @@ rule run_md:
         phi=PHI,
         n_particles=lambda wc: md_cfg(wc)["n_particles"],
         collisions_per_particle=lambda wc: md_cfg(wc)["collisions_per_particle"],
+        rel_error=lambda wc: md_cfg(wc).get("rel_error"),
     log:
         "results/logs/md/{fig}/{engine}/e1_{e1}_e2_{e2}/gd_{gamma_dot}_{branch}_s{seed}.log",
     threads: 1

@@ -12,17 +12,20 @@ w = snakemake.wildcards
 e1, e2, gamma_dot, seed = float(w.e1), float(w.e2), float(w.gamma_dot), int(w.seed)
 phi = float(snakemake.params.phi)
 n_particles = int(snakemake.params.n_particles)
-cpp = float(snakemake.params.collisions_per_particle)
+cpp = float(snakemake.params.collisions_per_particle)   # the cap when rel_error is set
+rel_error = snakemake.params.rel_error
+rel_error = None if rel_error is None else float(rel_error)
 
 T_init, T_init_rule = start_temperature(e1, e2, gamma_dot, w.branch, phi=phi)
-log.info("%s: e1=%g e2=%g gamma_dot*=%g branch=%s seed=%d N=%d coll/particle=%g T_init*=%.6g (%s)",
-         w.engine, e1, e2, gamma_dot, w.branch, seed, n_particles, cpp, T_init, T_init_rule)
+log.info("%s: e1=%g e2=%g gamma_dot*=%g branch=%s seed=%d N=%d coll/particle=%g rel_error=%s "
+         "T_init*=%.6g (%s)", w.engine, e1, e2, gamma_dot, w.branch, seed, n_particles, cpp,
+         rel_error, T_init, T_init_rule)
 log.info("NUMBA_CACHE_DIR=%s", os.environ.get("NUMBA_CACHE_DIR"))
 
 run_shear = importlib.import_module(f"granshear.{w.engine}").run_shear
 try:
     res = run_shear(e1, e2, gamma_dot, n_particles=n_particles, collisions_per_particle=cpp,
-                    phi=phi, T_init=T_init, seed=seed)
+                    phi=phi, T_init=T_init, seed=seed, rel_error=rel_error)
 except RuntimeError as err:
     # a physical failure of this one point (e.g. inelastic collapse: the event rate diverges) is
     # recorded as a flagged, NaN result so the figure is still drawn; bad arguments or bugs
@@ -37,6 +40,7 @@ log.info("done in %.1f s: T*=%.6g+-%.2g eta*=%.6g+-%.2g steady=%s flags=%s", r["
 
 params = {"figure": w.fig, "engine": w.engine, "e1": e1, "e2": e2, "gamma_dot": gamma_dot,
           "branch": w.branch, "phi": phi, "n_particles": n_particles,
-          "collisions_per_particle": cpp, "T_init": T_init, "T_init_rule": T_init_rule}
+          "collisions_per_particle": cpp, "rel_error": rel_error, "T_init": T_init,
+          "T_init_rule": T_init_rule}
 write_json(snakemake.output[0], {"params": params, "result": r,
                                  "provenance": provenance(params, seed=seed)})

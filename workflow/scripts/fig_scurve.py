@@ -84,7 +84,10 @@ ins.axhline(s_mid, color=gp.BRANCH_COLORS["upper"], lw=0.8, ls="--")
 ins.set_xlim(win["gamma_dot_star"].min(), win["gamma_dot_star"].max())
 ins.set_ylim(win["sigma_star"].min(), win["sigma_star"].max())
 ins.tick_params(labelsize=6)
-ins.set_title("fixed $\\dot\\gamma^*$: 3 states; fixed $\\sigma^*$: 1", fontsize=6)
+ins.text(0.04, 0.93, r"fixed $\sigma^*$: one state", color=gp.BRANCH_COLORS["upper"], fontsize=6,
+         transform=ins.transAxes, va="top")
+ins.text(0.04, 0.83, r"fixed $\dot\gamma^*$: three", color=gp.BRANCH_COLORS["lower"], fontsize=6,
+         transform=ins.transAxes, va="top")
 for f in fold_rows:
     for a in (ax, ins):
         a.plot(f["gamma_dot_star"], f["sigma_star"], "o", mfc="white", mec="black", ms=4, zorder=6)
@@ -114,8 +117,9 @@ ax.set_xscale("log")
 ax.set_yscale("log")
 ax.set_xlabel(gp.T_STAR)
 ax.set_ylabel(TAU)
+ax.set_ylim(top=30 * np.nanmax(np.abs(c["tau_rate_star"])))  # room for the legend
 ax.set_title("(b) critical slowing down at the folds")
-ax.legend(loc="lower left")
+ax.legend(loc="upper right")
 
 # (c) hysteresis loops
 ax = axes[1, 0]
@@ -138,7 +142,7 @@ lo, hi = loops["gamma_dot_star"].min(), loops["gamma_dot_star"].max()
 vis = c[(c["gamma_dot_star"] >= lo) & (c["gamma_dot_star"] <= hi)]
 ax.set_xlim(lo, hi)
 ax.set_ylim(0.8 * min(vis["T_star"].min(), loops["T_star"].min()),
-            1.25 * max(vis["T_star"].max(), loops["T_star"].max()))
+            4.0 * max(vis["T_star"].max(), loops["T_star"].max()))  # room for the legend
 ax.set_yscale("log")
 ax.set_xlabel(gp.GAMMA_DOT)
 ax.set_ylabel(gp.T_STAR)

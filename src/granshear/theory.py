@@ -442,7 +442,8 @@ def _check_control(control) -> str:
 def moment_rhs(e1, e2, T, dT, P_xy, gamma_dot, phi=0.01, v_c=1.0, chi=1.0):
     """(dT/dt, dΔT/dt, dP_xy/dt) of Grad's moment equations at the state (T, ΔT, P_xy) under the
     shear rate ``gamma_dot`` (broadcast). Any 0 < e <= 1 (elastic: viscous heating only)."""
-    check_e("e1", e1), check_e("e2", e2)
+    check_e("e1", e1)
+    check_e("e2", e2)
     n = number_density(phi)
     z = zeta(e1, e2, T, phi, v_c, chi)
     w = nu(e1, e2, T, phi, v_c, chi)
@@ -460,7 +461,8 @@ def moment_jacobian(e1, e2, T, dT, P_xy, gamma_dot, *, control="rate", phi=0.01,
     γ̇ = −ν P_xy / (n (T − ΔT/3)), k = 2 (``gamma_dot`` is then ignored: it is that function).
     """
     _check_control(control)
-    check_e("e1", e1), check_e("e2", e2)
+    check_e("e1", e1)
+    check_e("e2", e2)
     n = number_density(phi)
     T, dT, P_xy, g = np.broadcast_arrays(*(np.asarray(a, dtype=float)
                                            for a in (T, dT, P_xy, gamma_dot)))
@@ -496,6 +498,7 @@ def stability(e1, e2, T, *, control="rate", phi=0.01, v_c=1.0, chi=1.0) -> np.nd
     ``control="stress"`` (P_xy held at P_xy(T), γ̇ follows): two eigenvalues, of (T, ΔT).
     The left-out mode P_yy − P_zz decays at −ν under either control.
     """
+    _check_control(control)
     ss = steady_state(e1, e2, T, phi, v_c, chi)
     J = moment_jacobian(e1, e2, ss.T, ss.dT, ss.P_xy, ss.gamma_dot, control=control, phi=phi,
                         v_c=v_c, chi=chi)

@@ -15,6 +15,10 @@ The equations are those of the paper:
 - The steady state, Eq. (steady): γ̇ = ν √(3ζ / 2(ν−ζ)), ΔT = 3ζT/ν,
   P_xy = −(nT/ν) √(3ζ(ν−ζ)/2), η = nT(ν−ζ)/ν².
 - The Bagnold asymptotes of Eq. (Bagnold) for constant e.
+- The time-dependent moment equations (dyn_eqs) behind that steady state (:func:`moment_rhs`),
+  their Jacobian under an imposed shear rate or an imposed stress, and the eigenvalues at the
+  steady state (:func:`stability`, :func:`relaxation_time`). Their integration in time is
+  :mod:`granshear.dynamics`.
 - The fold temperatures, roots of s = d ln γ̇/d ln T (:func:`fold_log_T`), and the inversion
   γ̇ → T on each monotonic piece between them (:func:`temperatures_at`). :mod:`granshear.sshape`
   builds the S-shape (fold points, window, branches, phase boundary) on these; this module imports

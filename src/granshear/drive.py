@@ -43,9 +43,14 @@ Where the next features go
 Everything that decides *when* to stop or *what to change between samples* lives in
 :func:`sample`, once for both engines: the error target (:class:`ErrorTarget`) today; a stress
 controller or a shear-rate ramp would be a second object consulted there after each sample (and
-an engine method to set its shear rate); a checkpoint would be written there at a wall-clock
-interval, from an engine method returning its whole state plus the loop's own (checks done,
-next check).
+an engine method to set its shear rate); the checkpoint (:mod:`granshear.checkpoint`) is
+written there at a wall-clock interval, from the ``state()`` of every object of the loop (the
+engine's whole state, the error target's checks done and next check): a new loop object with
+``state()``/``restore()`` goes into ``parts`` in :func:`sample` and is saved too.
+
+An engine that supports checkpoints also has ``state() -> dict`` (its whole state: arrays and
+plain values, see :func:`granshear.checkpoint.capture`) and ``restore(state)`` (into an engine
+built with the same arguments).
 """
 from __future__ import annotations
 
@@ -138,6 +143,12 @@ class ErrorTarget:
     n_checks: int = 0
     next_check: int = 0
 
+    def state(self) -> dict:
+        return dict(vars(self))
+
+    def restore(self, state: dict) -> None:
+        vars(self).update(state)
+
     def due(self, n_samples: int) -> bool:
         return n_samples >= max(self.next_check, self.min_steady)
 
@@ -175,8 +186,16 @@ class Sampling:
     target: ErrorTarget | None = None
 
 
-def sample(engine, target: ErrorTarget | None = None) -> Sampling:
-    """Advance ``engine`` sample by sample until it stops itself or ``target`` is met; finish it."""
+def sample(engine, target: ErrorTarget | None = None, checkpoint=None) -> Sampling:
+    """Advance ``engine`` sample by sample until it stops itself or ``target`` is met; finish it.
+
+    ``checkpoint`` (a :class:`granshear.checkpoint.Checkpoint` or None): restores the loop from
+    its file first, if there is one, and saves it between samples at its interval.
+    """
+    # the loop's objects a checkpoint saves and restores (each has state() and restore())
+    parts = {"engine": engine, "target": target}
+    if checkpoint is not None:
+        checkpoint.resume(parts)
     while True:
         stop = engine.advance()
         if stop is not None:
@@ -187,25 +206,30 @@ def sample(engine, target: ErrorTarget | None = None) -> Sampling:
             if target.met(engine.analyse([]), engine.n_samples):
                 stop = TARGET
                 break
+        if checkpoint is not None:      # last: the state after the whole step of the loop
+            checkpoint.tick(parts)
     engine.finish()
     return Sampling(stop, target)
 
 
-def run(engine, rel_error: float | None = None):
+def run(engine, rel_error: float | None = None, checkpoint=None):
     """Drive ``engine`` (see the module docstring) to its :class:`ShearRunResult`.
 
     ``rel_error`` None: a fixed-length run to the engine's collision budget. Otherwise the run
     stops when the error target is met (:class:`ErrorTarget`) and the budget is the cap; a run
-    that reaches the cap first is flagged :data:`NOT_REACHED`.
+    that reaches the cap first is flagged :data:`NOT_REACHED`. ``checkpoint``: see
+    :func:`sample`; removed once the result is complete.
     """
     target = None
     if rel_error is not None:
         target = ErrorTarget(rel_error, ("T", "eta") if engine.gamma_dot > 0 else ("T",))
-    sampling = sample(engine, target)
+    sampling = sample(engine, target, checkpoint)
     an = engine.analyse(engine.flags) if engine.n_samples >= engine.min_samples else None
     res = engine.result(an)
     if target is not None:
         record_target(res, sampling, an, engine.n_samples)
+    if checkpoint is not None:
+        checkpoint.remove()
     return res
 
 

@@ -8,6 +8,9 @@ import math
 
 import numpy as np
 
+import time
+
+from granshear import checkpoint as ckpt
 from granshear import drive
 from granshear import theory as _th
 from granshear.restitution import check_positive
@@ -130,6 +133,23 @@ class ShearRun:
     def finish(self) -> None:
         self.sys.finish()
 
+    # ------------------------------------------------------------------ checkpoints
+    _NOT_STATE = ("sys", "law")
+    _SYS_NOT_STATE = ("law", "prog", "t0")
+
+    def state(self) -> dict:
+        """The run's whole state: the System's velocities, RNG state, clocks, accumulators and
+        sample table (every array and number it holds), and the run's flags."""
+        return {"run": ckpt.capture(self, skip=self._NOT_STATE),
+                "system": ckpt.capture(self.sys, skip=self._SYS_NOT_STATE),
+                "wall_elapsed": time.perf_counter() - self.sys.t0}
+
+    def restore(self, state: dict) -> None:
+        """Continue from ``state`` (of a run with the same arguments)."""
+        ckpt.apply(self, state["run"], skip=self._NOT_STATE)
+        ckpt.apply(self.sys, state["system"], skip=self._SYS_NOT_STATE)
+        self.sys.t0 = self.sys.prog.t0 = time.perf_counter() - state["wall_elapsed"]
+
     def analyse(self, flags: list) -> dict:
         a = analyse_shear(self.sys.trace(), self.gamma_dot)
         flags += a["flags"]
@@ -209,7 +229,8 @@ def initial_stress(law, T_init, phi, init, flags):
 
 
 def run_shear(e1, e2, gamma_dot, *, n_particles, collisions_per_particle, phi=0.01, T_init=None,
-              seed=0, rel_error=None, **extra):
+              seed=0, rel_error=None, checkpoint=None, checkpoint_every=ckpt.DEFAULT_EVERY,
+              **extra):
     """DSMC of the steady uniform shear flow of the dilute (Boltzmann) gas with the step law.
 
     Parameters (reduced units, see :mod:`granshear`)
@@ -226,6 +247,9 @@ def run_shear(e1, e2, gamma_dot, *, n_particles, collisions_per_particle, phi=0.
     rel_error : None (run to the budget) or a number in (0, 1): stop once the relative one-sigma
         errors of T* and η* are both at or below it (:class:`granshear.drive.ErrorTarget`,
         checked between kernel chunks); flag ``error_target_not_reached`` if the cap comes first
+    checkpoint, checkpoint_every : write the whole state to the file ``checkpoint`` every
+        ``checkpoint_every`` seconds (default 300), between chunks, and resume from it, as in
+        :func:`granshear.edmd.run_shear` (see :mod:`granshear.checkpoint`)
     extra keywords:
         dt_factor (0.1): Δt = dt_factor / ν_coll(T), in (0, 2]
         chi (1.0): Enskog factor multiplying the collision rate
@@ -258,10 +282,15 @@ def run_shear(e1, e2, gamma_dot, *, n_particles, collisions_per_particle, phi=0.
         T_init = T_grad = _th.unique_temperature(law.e1, law.e2, gamma_dot, phi)
     T_init = check_positive("T_init", T_init)
     init_P = initial_stress(law, T_init, phi, init, flags)
+    cp = ckpt.open_run(checkpoint, checkpoint_every, dict(
+        engine="dsmc", function="run_shear", e1=law.e1, e2=law.e2, gamma_dot=gamma_dot,
+        n_particles=n_particles, collisions_per_particle=cpp, phi=phi, T_init=T_init, seed=seed,
+        rel_error=rel_error, dt_factor=dt_factor, chi=chi, streaming=streaming,
+        sample_every=sample_every, init=init, keep_trace=bool(extra.get("keep_trace", False))))
     sysm = build(law.e1, law.e2, gamma_dot, n_particles=n_particles, collisions_per_particle=cpp,
                  phi=phi, T_init=T_init, seed=seed, dt_factor=dt_factor, chi=chi,
                  streaming=streaming, sample_every=sample_every, init_P=init_P,
                  log_every=log_every)
     run = ShearRun(sysm, law, gamma_dot, phi, seed, T_init, T_grad, init_P, init, flags,
                    extra.get("keep_trace", False))
-    return drive.run(run, rel_error)
+    return drive.run(run, rel_error, cp)

@@ -30,6 +30,7 @@ import time
 
 import numpy as np
 
+from granshear import checkpoint as ckpt
 from granshear import drive, theory
 from granshear.progress import Progress
 from granshear.restitution import StepRestitution, check_positive
@@ -348,6 +349,22 @@ class ShearRun:
             self._count_events(self.sys.read_acc())
         self.wall_seconds = time.perf_counter() - self.t0
 
+    # ------------------------------------------------------------------ checkpoints
+    _NOT_STATE = ("sys", "prog", "law", "opt", "t0")   # objects, arguments, the wall clock
+
+    def state(self) -> dict:
+        """The run's whole state (its per-sample tables and counters, and every array and
+        number of the System: positions, velocities, cells, calendar, clocks, accumulators)."""
+        return {"run": ckpt.capture(self, skip=self._NOT_STATE),
+                "system": ckpt.capture(self.sys, skip=("law",)),
+                "wall_elapsed": time.perf_counter() - self.t0}
+
+    def restore(self, state: dict) -> None:
+        """Continue from ``state`` (of a run with the same arguments)."""
+        ckpt.apply(self, state["run"], skip=self._NOT_STATE)
+        ckpt.apply(self.sys, state["system"], skip=("law",))
+        self.t0 = self.prog.t0 = time.perf_counter() - state["wall_elapsed"]
+
     def series(self) -> dict:
         return sample_series(self.S[:self.n_samples], self.n_particles, self.V)
 
@@ -467,7 +484,8 @@ class ShearRun:
 
 # ============================================================================ public
 def run_shear(e1, e2, gamma_dot, *, n_particles, collisions_per_particle, phi=0.01, T_init=None,
-              seed=0, rel_error=None, **extra) -> ShearRunResult:
+              seed=0, rel_error=None, checkpoint=None, checkpoint_every=ckpt.DEFAULT_EVERY,
+              **extra) -> ShearRunResult:
     """Event-driven MD of N hard spheres under Lees–Edwards shear with the step restitution law.
 
     Parameters (reduced units m = d = v_c = 1, see :mod:`granshear`)
@@ -485,6 +503,12 @@ def run_shear(e1, e2, gamma_dot, *, n_particles, collisions_per_particle, phi=0.
         errors of T* and eta* (T* alone at gamma_dot = 0) are both at or below it
         (:class:`granshear.drive.ErrorTarget`, checked between samples); flag
         ``error_target_not_reached`` if the cap comes first
+    checkpoint : None or a file path: the run's whole state is written there (atomically) every
+        ``checkpoint_every`` seconds of wall time (default 300; 0: after every sample); a run
+        started with the same arguments while the file exists resumes from it and gives the
+        same result bit for bit (but its wall-clock fields); the finished run removes it. A
+        file from other arguments or another version of the package is refused
+        (:class:`granshear.checkpoint.CheckpointMismatch`). See :mod:`granshear.checkpoint`
     extra keywords: cell_size (target cell side in d), sample_dt (time per sample), n_bins (y
         profile bins), log_every (s), keep_series (put the per-sample series in extra),
         progress_desc, max_samples
@@ -497,5 +521,10 @@ def run_shear(e1, e2, gamma_dot, *, n_particles, collisions_per_particle, phi=0.
         e1, e2, gamma_dot, n_particles, collisions_per_particle, phi, T_init, seed)
     T_init, T_grad = start_temperature(law, gamma_dot, phi, T_init)
     opt = run_options(extra, N, T_init, phi)
+    cp = ckpt.open_run(checkpoint, checkpoint_every, dict(
+        engine="edmd", function="run_shear", e1=law.e1, e2=law.e2, gamma_dot=gamma_dot,
+        n_particles=N, collisions_per_particle=cpp, phi=phi, T_init=T_init, seed=seed,
+        rel_error=rel_error,
+        options={k: v for k, v in opt.items() if k not in ("log_every", "progress_desc")}))
     engine = ShearRun(law, N, cpp, phi, gamma_dot, T_init, T_grad, seed, budget, opt)
-    return drive.run(engine, rel_error)
+    return drive.run(engine, rel_error, cp)

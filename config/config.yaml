@@ -103,6 +103,9 @@ md:
       - {e1: 0.99, e2: 0.80, branches: [unique], gamma_dot: [0.01]}
       - {e1: 0.80, e2: 0.95, branches: [unique], gamma_dot: [0.02]}
       - {e1: 0.80, e2: 0.99, branches: [lower, upper], gamma_dot: [0.0142]}
+  # each run's state goes to <result>.ckpt every so many seconds of wall time (null: never); a
+  # job killed mid-run (kill -9, a cluster's time limit) and started again continues from it
+  checkpoint_every_s: 300
   warmup:                 # compiles each engine's numba kernels once, before the real runs
     n_particles: 64
     collisions_per_particle: 2

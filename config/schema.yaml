@@ -269,6 +269,15 @@ properties:
       fig1: {$ref: "#/$defs/md_figure"}
       fig2: {$ref: "#/$defs/md_figure"}
       compare: {$ref: "#/$defs/md_compare"}
+      checkpoint_every_s:
+        type: [number, "null"]
+        minimum: 0
+        maximum: 1.0e+7
+        default: 300
+        description: >-
+          a number of seconds with 0 <= checkpoint_every_s <= 1e7, or null (no checkpoints): each
+          run writes its whole state to <result>.ckpt at this wall-time interval, so a job killed
+          mid-run and started again continues where it was (to the same result)
       warmup:
         type: object
         additionalProperties: false

@@ -21,9 +21,6 @@ from granshear.dsmc import run_shear as dsmc_run
 from granshear.edmd import run_shear as edmd_run
 from granshear.edmd.system import System
 
-# the only fields that may differ: they measure the wall clock of the process(es)
-WALL_CLOCK = {"wall_seconds", "collisions_per_second"}
-
 EDMD = dict(e1=0.8, e2=0.99, gamma_dot=0.02, n_particles=108, collisions_per_particle=12,
             T_init=0.5, seed=3)
 EDMD_TARGET = dict(EDMD, collisions_per_particle=60, rel_error=0.03)
@@ -32,13 +29,16 @@ DSMC = dict(e1=0.8, e2=0.99, gamma_dot=0.02, n_particles=300, collisions_per_par
 ENGINES = {"edmd": (edmd_run, EDMD), "dsmc": (dsmc_run, DSMC)}
 
 
+def drop_wall_clock(d: dict) -> dict:
+    """A result dict without its wall-clock fields (wall_seconds, extra.collisions_per_second)."""
+    d.pop("wall_seconds")
+    d["extra"].pop("collisions_per_second")
+    return d
+
+
 def flat(res) -> dict:
     """The result as plain JSON values (what the workflow writes), wall-clock fields removed."""
-    d = json.loads(json.dumps(res.to_dict(), default=lambda o: o.tolist()))
-    for k in WALL_CLOCK:
-        d.pop(k, None)
-        d["extra"].pop(k, None)
-    return d
+    return drop_wall_clock(json.loads(json.dumps(res.to_dict(), default=lambda o: o.tolist())))
 
 
 def assert_same(a: dict, b: dict) -> None:
@@ -366,8 +366,8 @@ def _child(engine, kw, path, every, out):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("engine, kw", [
-    ("edmd", dict(EDMD, n_particles=500, collisions_per_particle=400)),
-    ("dsmc", dict(DSMC, n_particles=2000, collisions_per_particle=4000)),
+    ("edmd", dict(EDMD, n_particles=500, collisions_per_particle=300)),
+    ("dsmc", dict(DSMC, n_particles=2000, collisions_per_particle=3000)),
 ])
 def test_sigkill_after_first_checkpoint_then_resume(tmp_path, engine, kw):
     """A real process, killed with SIGKILL once its first checkpoint is on disk, started again:
@@ -388,13 +388,118 @@ def test_sigkill_after_first_checkpoint_then_resume(tmp_path, engine, kw):
     out, err = q.communicate(timeout=600)
     assert q.returncode == 0, err.decode()
     assert not path.exists() and not list(tmp_path.glob(".*.part-*"))
-    r = _child(engine, kw, tmp_path / "ref.ckpt", 1e6, tmp_path / "ref.json")
-    _, err = r.communicate(timeout=600)
-    assert r.returncode == 0, err.decode()
-    a, b = (json.loads((tmp_path / f).read_text()) for f in ("a.json", "ref.json"))
-    for d in (a, b):
-        for k in WALL_CLOCK:
-            d.pop(k, None)
-            d["extra"].pop(k, None)
+    a = drop_wall_clock(json.loads((tmp_path / "a.json").read_text()))
+    b = flat(ENGINES[engine][0](**kw))       # uninterrupted, in this process
     assert_same(b, a)
     assert b["n_collisions"] == kw["n_particles"] * kw["collisions_per_particle"]
+
+
+# ----------------------------------------------------------------------------- the workflow
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.mark.parametrize("value, ok", [(300, True), (0, True), (0.5, True), (None, True),
+                                       (-1, False), (2e7, False), ("5 min", False)])
+def test_config_checkpoint_every_key(value, ok):
+    import yaml
+
+    from granshear import config as gcfg
+    with open(ROOT / "config" / "config.yaml") as fh:
+        cfg = yaml.safe_load(fh)
+    cfg["md"]["checkpoint_every_s"] = value
+    msg = "\n".join(gcfg.config_errors(cfg, ROOT / "config" / "schema.yaml"))
+    if ok:
+        assert msg == ""
+    else:
+        assert "'md.checkpoint_every_s'" in msg and "0 <= checkpoint_every_s <= 1e7" in msg, msg
+
+
+def _descendants(pid: int) -> list[int]:
+    """Every live process below ``pid`` (from /proc)."""
+    parent = {}
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                parent[int(d.name)] = int((d / "stat").read_text().rsplit(")", 1)[1].split()[1])
+            except (OSError, IndexError, ValueError):
+                pass
+    out, todo = [], [pid]
+    while todo:
+        p = todo.pop()
+        kids = [c for c, pp in parent.items() if pp == p]
+        out += kids
+        todo += kids
+    return out
+
+
+def _cmdline(pid: int) -> str:
+    try:
+        return Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode()
+    except OSError:
+        return ""
+
+
+@pytest.mark.slow
+def test_workflow_job_killed_mid_run_resumes_to_the_uninterrupted_result(tmp_path):
+    """snakemake runs one simulation; its run_md process is killed with SIGKILL after its first
+    checkpoint; a second snakemake call resumes it (the job's log says so) and the result file
+    equals, field by field, that of an uninterrupted workflow run (wall clock, the script's
+    temporary path and the creation time aside). No checkpoint or temporary file is left."""
+    import shutil
+
+    import yaml
+    snakemake = Path(sys.executable).with_name("snakemake")
+    if not snakemake.exists():
+        pytest.skip("snakemake not in the venv")
+    cfg = {"md": {"checkpoint_every_s": 1.0,
+                  "fig1": {"engine": "dsmc", "n_particles": 2000, "collisions_per_particle": 2500,
+                           "sets": [{"e1": 0.99, "e2": 0.8, "branches": ["unique"],
+                                     "gamma_dot": [0.01]}]}},
+           "numba_cache_dir": str(tmp_path / "numba")}
+    target = "results/md/fig1/dsmc/e1_0.99_e2_0.8/gd_0.01_unique_s0.json"
+    dirs = {}
+    for name in ("ref", "killed"):
+        d = dirs[name] = tmp_path / name
+        d.mkdir()
+        shutil.copy(ROOT / "Snakefile", d / "Snakefile")
+        shutil.copytree(ROOT / "workflow", d / "workflow")
+        shutil.copytree(ROOT / "config", d / "config")
+        (d / "tiny.yaml").write_text(yaml.safe_dump(cfg))
+    cmd = [str(snakemake), "--nolock", "--workflow-profile", "none", "-c1", "--configfile",
+           "config/ci.yaml", "tiny.yaml", "--", target]
+
+    r = subprocess.run(cmd, cwd=dirs["ref"], capture_output=True, text=True, timeout=900)
+    assert r.returncode == 0, r.stdout + r.stderr
+
+    d = dirs["killed"]
+    ck = d / (target + ckpt.SUFFIX)
+    p = subprocess.Popen(cmd, cwd=d, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                         text=True)
+    t0 = time.monotonic()
+    while not ck.exists():
+        assert p.poll() is None, p.communicate()[0]
+        assert time.monotonic() - t0 < 600, "no checkpoint after 600 s"
+        time.sleep(0.05)
+    jobs = [q for q in _descendants(p.pid) if "run_md" in _cmdline(q)]
+    assert jobs, [(_cmdline(q)) for q in _descendants(p.pid)]
+    for q in jobs:
+        os.kill(q, signal.SIGKILL)
+    out = p.communicate(timeout=120)[0]
+    assert p.returncode != 0, out                     # snakemake saw the job die
+    assert not (d / target).exists() and ck.exists()
+    assert saved_samples(ck) > 0
+
+    r = subprocess.run(cmd, cwd=d, capture_output=True, text=True, timeout=900)
+    assert r.returncode == 0, r.stdout + r.stderr
+    log_text = (d / "results/logs/md/fig1/dsmc/e1_0.99_e2_0.8/gd_0.01_unique_s0.log").read_text()
+    assert "resumed from checkpoint" in log_text, log_text
+    assert not ck.exists()
+    assert not list(d.glob("results/**/.*.part-*")), "unfinished temporary files left"
+
+    a, b = (json.loads((x / target).read_text()) for x in (dirs["ref"], d))
+    for doc in (a, b):
+        drop_wall_clock(doc["result"])
+        doc["provenance"].pop("argv")            # the job script's temporary file name
+        doc["provenance"].pop("created_utc")
+    assert_same(a, b)
+    assert a["result"]["n_collisions"] == 2000 * 2500

@@ -10,6 +10,16 @@
 # The real runs depend on the warm-up flag through ancient(): recompiling after an engine edit
 # (the warm-up reruns when the engine's sources change) does not by itself rerun the simulations;
 # force those with `snakemake -j2 -R run_md` after changing the physics of an engine.
+#
+# Checkpoints: a run_md job writes its simulation's whole state to <result>.ckpt (beside the
+# result, e.g. results/md/fig1/edmd/e1_0.99_e2_0.8/gd_0.01_unique_s0.json.ckpt) every
+# md.checkpoint_every_s seconds (granshear.checkpoint). The file is not an output: when a job is
+# killed (kill -9, a cluster's time limit, an interrupted snakemake), Snakemake's incomplete-output
+# handling (rerun-incomplete in the profile) deletes only the declared result, the checkpoint
+# stays, and the rerun job continues from it to the result the uninterrupted run gives; no rule
+# matches *.ckpt, so it is never taken for a result. The finished job removes it. A checkpoint
+# left by other settings or another version of the package is discarded with a warning in the
+# job's log (never continued).
 
 
 rule warmup_numba:

@@ -3,6 +3,7 @@ import importlib
 import os
 import traceback
 
+from granshear.checkpoint import SUFFIX, CheckpointError
 from granshear.config import job_logging, start_temperature
 from granshear.io import provenance, write_json
 from granshear.simresult import ShearRunResult
@@ -22,10 +23,36 @@ log.info("%s: e1=%g e2=%g gamma_dot*=%g branch=%s seed=%d N=%d coll/particle=%g 
          rel_error, T_init, T_init_rule)
 log.info("NUMBA_CACHE_DIR=%s", os.environ.get("NUMBA_CACHE_DIR"))
 
+# The run's state goes to <result>.ckpt every md.checkpoint_every_s seconds: a job killed mid-run
+# (kill -9, a cluster's time limit) and started again continues from there, to the result the
+# uninterrupted run gives. Snakemake does not know the file (not an output), so it neither
+# deletes it as an incomplete output nor takes it for a result; the finished run removes it.
+# The interval comes from the config, not a rule parameter: changing it must rerun nothing.
+ckpt_path = snakemake.output[0] + SUFFIX
+ckpt_every = snakemake.config.get("md", {}).get("checkpoint_every_s", 300.0)
 run_shear = importlib.import_module(f"granshear.{w.engine}").run_shear
+
+
+def simulate():
+    kw = dict(n_particles=n_particles, collisions_per_particle=cpp, phi=phi, T_init=T_init,
+              seed=seed, rel_error=rel_error)
+    if ckpt_every is None:
+        return run_shear(e1, e2, gamma_dot, **kw)
+    try:
+        return run_shear(e1, e2, gamma_dot, **kw, checkpoint=ckpt_path,
+                         checkpoint_every=ckpt_every)
+    except CheckpointError as err:
+        # left by a run of other settings or another version of the package (or damaged): it
+        # cannot be continued, and this job's result must not mix with it
+        log.warning("%s: discarding it, the run starts afresh", err)
+        os.remove(ckpt_path)
+        return run_shear(e1, e2, gamma_dot, **kw, checkpoint=ckpt_path,
+                         checkpoint_every=ckpt_every)
+
+
+log.info("checkpoint %s every %s s", ckpt_path, ckpt_every)
 try:
-    res = run_shear(e1, e2, gamma_dot, n_particles=n_particles, collisions_per_particle=cpp,
-                    phi=phi, T_init=T_init, seed=seed, rel_error=rel_error)
+    res = simulate()
 except RuntimeError as err:
     # a physical failure of this one point (e.g. inelastic collapse: the event rate diverges) is
     # recorded as a flagged, NaN result so the figure is still drawn; bad arguments or bugs
@@ -44,3 +71,5 @@ params = {"figure": w.fig, "engine": w.engine, "e1": e1, "e2": e2, "gamma_dot": 
           "T_init_rule": T_init_rule}
 write_json(snakemake.output[0], {"params": params, "result": r,
                                  "provenance": provenance(params, seed=seed)})
+if os.path.exists(ckpt_path):       # a failed run's (a finished one removed its own)
+    os.remove(ckpt_path)

@@ -204,6 +204,16 @@ def test_capture_refuses_an_unknown_object(tmp_path):
     assert not (tmp_path / "c").exists()
 
 
+def test_loop_part_without_state_is_refused(tmp_path):
+    """A loop object (a future controller, say) that cannot be saved stops the save loudly."""
+    class Controller:
+        pass
+    cp = ckpt.Checkpoint(tmp_path / "c", 0, {"engine": "test"})
+    with pytest.raises(TypeError, match=r"\['controller'\] have no state\(\)/restore\(\)"):
+        cp.save({"engine": drive.ErrorTarget(0.1), "target": None, "controller": Controller()})
+    assert not (tmp_path / "c").exists()
+
+
 def test_encoding_round_trips_types():
     st = {"f": 0.1, "nan": math.nan, "inf": -math.inf, "i": 2 ** 70, "b": True, "s": "x",
           "n": None, "t": (1, "a"), "l": [1.5, [2]], "np64": np.float64(1 / 3),

@@ -16,7 +16,6 @@ Writes benchmarks/out/bench_checkpoint.json (with the machine and load as io.tim
 """
 from __future__ import annotations
 
-import json
 import os
 import statistics
 import tempfile

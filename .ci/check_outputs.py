@@ -77,7 +77,7 @@ for t in tables:
 print(f"checked {len(tables)} tables and 8 figure files under {root}")
 if args.report:
     problems += report_problems(args.report, root / "figures")
-    print(f"checked that {args.report} holds {', '.join(FIGURES)}")
+    print(f"checked {args.report} for {', '.join(FIGURES)}")
 if problems:
     print("\n".join(problems))
     sys.exit(1)

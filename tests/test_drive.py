@@ -215,8 +215,8 @@ def test_workflow_passes_rel_error_and_caps_the_run(tmp_path):
     (tmp_path / "rel.yaml").write_text(yaml.safe_dump({"md": {"fig1": {
         "engine": "dsmc", "n_particles": 500, "collisions_per_particle": 400,
         "rel_error": 0.05}}}))
-    cmd = [str(snakemake), "--nolock", "--workflow-profile", "none", "-c1", "--configfile",
-           "config/ci.yaml", "rel.yaml", "results/tables/md_fig1.csv"]
+    cmd = [str(snakemake), "results/tables/md_fig1.csv", "--nolock", "--workflow-profile", "none",
+           "-c1", "--configfile", "config/ci.yaml", "rel.yaml"]
     r = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stdout + r.stderr
     files = sorted((tmp_path / "results/md/fig1/dsmc").rglob("*.json"))

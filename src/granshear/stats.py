@@ -233,6 +233,33 @@ def ratio_sem(num, den, flags: list, name: str, tau_floor: float = 0.5) -> tuple
     return r, err
 
 
+def drift_check(T, flags: list, zmax: float = 4.0) -> tuple:
+    """(drift z of the steady series T or None if it has < 20 samples, passes): a z above
+    ``zmax`` means T still drifts (flagged ``drift:T(z=...)``)."""
+    if T.size < 20:
+        return None, True
+    dz = drift_z(T)
+    if dz > zmax:
+        flags.append(f"drift:T(z={dz:.1f})")
+        return dz, False
+    return dz, True
+
+
+def collision_rates(n_coll, n_above, e_lost, heat, dt, N: int, flags: list,
+                    tau_floor: float) -> dict:
+    """The collision statistics of the steady samples, with errors (:func:`ratio_sem`):
+    collision_frequency (collisions per particle per unit time, 2 n_coll / (N dt)),
+    fraction_above (of the collisions, those above v_c) and zeta (energy lost / heat), with
+    ``heat`` = 1.5 N ∫T dt over each sample."""
+    res = {}
+    res["collision_frequency"], res["collision_frequency_err"] = ratio_sem(
+        2.0 * n_coll / N, dt, flags, "collision_frequency")
+    res["fraction_above"], res["fraction_above_err"] = ratio_sem(
+        n_above, n_coll, flags, "fraction_above", tau_floor)
+    res["zeta"], res["zeta_err"] = ratio_sem(e_lost, heat, flags, "zeta", tau_floor)
+    return res
+
+
 def relaxation_floor(e1: float, e2: float, T: float, zeta: float, dt_sample: float) -> tuple:
     """(tau_floor in samples, tau_relax, s) for :func:`mean_sem`: the relaxation time of T at
     fixed shear rate, τ = 1 / (2 s ζ), with s = d ln γ̇ / d ln T on Grad's curve at this T (1/2

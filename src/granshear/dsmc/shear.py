@@ -11,8 +11,8 @@ import numpy as np
 from granshear import drive
 from granshear import theory as _th
 from granshear.restitution import check_positive
-from granshear.stats import (drift_z, integrated_autocorrelation_time, ratio_sem, relaxation_floor,
-                             steady_means, steady_start)
+from granshear.stats import (collision_rates, drift_check, integrated_autocorrelation_time,
+                             relaxation_floor, steady_means, steady_start)
 
 from .system import DSMCTrace, build, check_common
 from .theory_refs import (collision_frequency_maxwell, grad_state, number_density,
@@ -56,18 +56,13 @@ def analyse_shear(tr: DSMCTrace, gamma_dot: float) -> dict:
     res["n_tau_T"] = T[sl].size / tau_T
     if res["n_tau_T"] < 50:
         flags.append(f"short_run:steady_part={res['n_tau_T']:.0f}_tau_int(T)<50")
-    if T[sl].size >= 20:
-        dz = drift_z(T[sl])
+    dz, no_drift = drift_check(T[sl], flags)
+    if dz is not None:
         res["drift_z_T"] = dz
-        if dz > 4.0:
-            steady = False
-            flags.append(f"drift:T(z={dz:.1f})")
-    res["collision_frequency"], res["collision_frequency_err"] = ratio_sem(
-        2.0 * tr.n_coll[sl] / tr.n_particles, tr.dt[sl], flags, "collision_frequency")
-    res["fraction_above"], res["fraction_above_err"] = ratio_sem(
-        tr.n_above[sl], tr.n_coll[sl], flags, "fraction_above", tau_floor)
-    res["zeta"], res["zeta_err"] = ratio_sem(
-        tr.e_loss[sl], 1.5 * tr.n_particles * tr.T_dt[sl], flags, "zeta", tau_floor)
+    steady = steady and no_drift
+    res.update(collision_rates(tr.n_coll[sl], tr.n_above[sl], tr.e_loss[sl],
+                               1.5 * tr.n_particles * tr.T_dt[sl], tr.dt[sl], tr.n_particles,
+                               flags, tau_floor))
     res["i0"] = i0
     res["tau_floor_samples"] = tau_floor
     res["steady"] = steady and T[sl].size >= 32
@@ -101,7 +96,7 @@ def _decimated_series(tr: DSMCTrace, gamma_dot: float, n_max: int = 256) -> dict
 # ============================================================================ the engine's part
 class ShearRun:
     """A DSMC shear run as a :mod:`granshear.drive` engine: one ``advance`` is one kernel chunk
-    (~max(2·10^5, 20 N) collisions, many samples)."""
+    (``System.chunk`` collisions: max(20 N, min(2·10^5, budget/64)), many samples)."""
 
     name = "dsmc"
     min_samples = 1            # the analysis copes with any non-empty trace

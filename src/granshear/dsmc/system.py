@@ -137,7 +137,9 @@ class System:
         desc = progress_desc or (f"dsmc e=({law.e1:g},{law.e2:g}) gd={gamma_dot:g} "
                                  f"N={n_particles}")
         self.prog = Progress(budget, desc, unit="coll", log_every=log_every)
-        self.chunk = max(200_000, 20 * n_particles)
+        # collisions per kernel call: the granularity of progress lines and of the error target's
+        # checks (not of the trajectory: the kernel returns at step ends and resumes seamlessly)
+        self.chunk = max(20 * n_particles, min(200_000, budget // 64))
         self.k = 0
         self.wall_seconds = math.nan
         self.params = dict(e1=law.e1, e2=law.e2, gamma_dot=float(gamma_dot),

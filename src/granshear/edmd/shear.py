@@ -34,8 +34,8 @@ from granshear import drive, theory
 from granshear.progress import Progress
 from granshear.restitution import StepRestitution, check_positive
 from granshear.simresult import ShearRunResult
-from granshear.stats import (drift_z, mean_sem, ratio_sem, relaxation_floor, steady_means,
-                             steady_start)
+from granshear.stats import (collision_rates, drift_check, mean_sem, relaxation_floor,
+                             steady_means, steady_start)
 
 from . import kernels as K
 from .system import System, chi_cs, enskog_collision_frequency
@@ -158,18 +158,12 @@ def analyse(series: dict, N: int, V: float, gamma_dot: float, flags: list, e1: f
         T[sl], flags, tau_floor, slow=("dT", "dT_total"),
         following=("eta", "P_xy", "P_xy_kinetic", "P_xy_collisional", "P_yy_minus_P_zz",
                    "P_yy_minus_P_zz_kinetic")))
-    if T[sl].size >= 20:
-        dz = drift_z(T[sl])
+    dz, no_drift = drift_check(T[sl], flags)
+    if dz is not None:
         res["drift_z_T"] = dz
-        if dz > 4.0:
-            steady = False
-            flags.append(f"drift:T(z={dz:.1f})")
-    res["collision_frequency"], res["collision_frequency_err"] = ratio_sem(
-        2.0 * series["n_coll"][sl] / N, dt[sl], flags, "collision_frequency")
-    res["fraction_above"], res["fraction_above_err"] = ratio_sem(
-        series["n_above"][sl], series["n_coll"][sl], flags, "fraction_above", tau_floor)
-    res["zeta"], res["zeta_err"] = ratio_sem(
-        series["e_lost"][sl], 1.5 * N * T[sl] * dt[sl], flags, "zeta", tau_floor)
+    steady = steady and no_drift
+    res.update(collision_rates(series["n_coll"][sl], series["n_above"][sl], series["e_lost"][sl],
+                               1.5 * N * T[sl] * dt[sl], dt[sl], N, flags, tau_floor))
     res["Pk_mean"] = Pk[sl].mean(axis=0)
     res["i0"] = i0
     res["steady"] = steady and T[sl].size >= 32

@@ -37,6 +37,12 @@ except RuntimeError as err:
 r = res.to_dict()
 log.info("done in %.1f s: T*=%.6g+-%.2g eta*=%.6g+-%.2g steady=%s flags=%s", r["wall_seconds"],
          r["T"], r["T_err"], r["eta"], r["eta_err"], r["steady"], r["flags"])
+if rel_error is not None and "rel_error" in r["extra"]:
+    ex = r["extra"]
+    log.info("error target %g %s: relative errors T* %.3g, eta* %.3g after %.0f of %g "
+             "collisions/particle (%d checks)", rel_error,
+             "reached" if ex["error_target_reached"] else "NOT reached (cap)", ex["rel_error_T"],
+             ex["rel_error_eta"], ex["collisions_per_particle_used"], cpp, ex["n_error_checks"])
 
 params = {"figure": w.fig, "engine": w.engine, "e1": e1, "e2": e2, "gamma_dot": gamma_dot,
           "branch": w.branch, "phi": phi, "n_particles": n_particles,

@@ -92,12 +92,13 @@ def rule_tau(e1, e2, T, zeta):
 
 
 # ============================================================================ runs
-def one_run(engine, e1, e2, gd, T0, seed, t_len, N, cache=None):
+def one_run(engine, e1, e2, gd, T0, seed, t_len, N, cache=None, dsmc_init="grad"):
     """(t, T, dt_sample, steady mean T, zeta, flags, cpu s, collisions) of one run from T0;
     with ``cache`` (a directory) the raw series are stored there and re-read on the next call."""
     key = None
     if cache is not None:
-        key = Path(cache) / f"{engine}_{e1}_{e2}_{gd}_{T0:.6f}_{seed}_{t_len:.0f}_{N}.npz"
+        tag = "" if engine == "edmd" or dsmc_init == "grad" else f"_{dsmc_init}"
+        key = Path(cache) / f"{engine}_{e1}_{e2}_{gd}_{T0:.6f}_{seed}_{t_len:.0f}_{N}{tag}.npz"
         if key.exists():
             z = np.load(key, allow_pickle=False)
             return dict(t=z["t"], T=z["T"], dt=z["dt"], T_mean=float(z["T_mean"]),
@@ -109,7 +110,7 @@ def one_run(engine, e1, e2, gd, T0, seed, t_len, N, cache=None):
     c0 = time.process_time()
     if engine == "dsmc":
         r = dsmc.run_shear(e1, e2, gd, n_particles=N, collisions_per_particle=cpp, phi=PHI,
-                           T_init=T0, seed=seed, keep_trace=True, log_every=1e9)
+                           T_init=T0, seed=seed, keep_trace=True, log_every=1e9, init=dsmc_init)
         tr = r.extra.pop("trace")
         t, T, dt = np.asarray(tr.t), np.asarray(tr.T), np.asarray(tr.dt)
         ncoll = int(tr.n_collisions)
@@ -288,11 +289,12 @@ def error_bar_change(runs, t_start, e1, e2, tau_new):
 
 
 # ============================================================================ one point
-def measure(engine, e1, e2, gd, branch, rel, tau_guess, n_seeds, n_tau, N, cache=None):
+def measure(engine, e1, e2, gd, branch, rel, tau_guess, n_seeds, n_tau, N, cache=None,
+            dsmc_init="grad"):
     chi = CHI_MD if engine == "edmd" else 1.0
     Tg = grad_T(e1, e2, gd, branch)
     T0 = Tg * rel
-    runs = [one_run(engine, e1, e2, gd, T0, seed, n_tau * tau_guess, N, cache)
+    runs = [one_run(engine, e1, e2, gd, T0, seed, n_tau * tau_guess, N, cache, dsmc_init)
             for seed in range(n_seeds)]
     nu_visc = float(theory.nu(e1, e2, Tg, PHI, chi=chi))
     t_min = 5.0 / nu_visc
@@ -375,6 +377,9 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="two points, 2 seeds, short runs")
     ap.add_argument("--only", default=None, help="comma-separated indices into POINTS")
+    ap.add_argument("--dsmc-init", default="grad", choices=("grad", "maxwell"),
+                    help="DSMC start: Grad's stress at T_init (default) or isotropic")
+    ap.add_argument("--seeds", type=int, default=None, help="seeds per point (default: table)")
     ap.add_argument("--cache", default=None,
                     help="directory for the raw T series of each run (re-read when present)")
     args = ap.parse_args()
@@ -383,14 +388,21 @@ def main():
     pts = POINTS if args.only is None else [POINTS[int(i)] for i in args.only.split(",")]
     if q:
         pts = [POINTS[0], POINTS[1]]
-    path = OUT / ("relaxation_quick.json" if q else "relaxation.json")
+    name = "relaxation" + ("_quick" if q else "")
+    if args.only is not None or args.dsmc_init != "grad" or args.seeds is not None:
+        name += f"_points{args.only or 'all'}_{args.dsmc_init}_seeds{args.seeds or 'table'}"
+    path = OUT / (name + ".json")
+    prov = {"quick": q, "points": pts, "dsmc_init": args.dsmc_init, "seeds": args.seeds}
     rows = []
     t_wall = time.time()
     for engine, e1, e2, gd, br, rel, tg, n_seeds, n_tau in pts:
         N = 10_000 if engine == "dsmc" else 2000
         if q:
             n_seeds, n_tau = 2, 8
-        row = measure(engine, e1, e2, gd, br, rel, tg, n_seeds, n_tau, N, args.cache)
+        if args.seeds is not None:
+            n_seeds = args.seeds
+        row = measure(engine, e1, e2, gd, br, rel, tg, n_seeds, n_tau, N, args.cache,
+                      args.dsmc_init)
         rows.append(row)
         print(f"{engine:4} ({e1},{e2}) gd*={gd:<6} {br:6} T_sim/T_grad={row['T_sim_over_grad']:.3f}"
               f" s={row['s_at_T_sim']:.3f} | relax {row['tau_relax']:7.0f}+-{row['tau_relax_err']:5.0f}"
@@ -399,11 +411,11 @@ def main():
               f" {row['tau_eig_at_T_sim']:7.0f} eig(T_grad) {row['tau_eig_at_T_grad']:7.0f}"
               f" rule {row['tau_rule']:6.0f} | {row['cpu_seconds']:.0f} cpu s", flush=True)
         write_json(path, dict(timing_record(load0), description=__doc__, quick=q, points=rows,
-                              provenance=provenance({"quick": q, "points": pts}),
+                              provenance=provenance(prov),
                               wall_seconds=time.time() - t_wall))
     f2 = fig2_points()
     write_json(path, dict(timing_record(load0), description=__doc__, quick=q, points=rows,
-                          fig2=f2, provenance=provenance({"quick": q, "points": pts}),
+                          fig2=f2, provenance=provenance(prov),
                           wall_seconds=time.time() - t_wall))
     print("\nFig. 2 points (default config, EDMD chi): gd* branch T_grad s tau_rule tau_eig ratio")
     for r in f2:

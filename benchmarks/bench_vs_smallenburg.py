@@ -4,11 +4,11 @@
         [--scan /work/ext/smallenburg_cell_N864 /work/ext/smallenburg_cell_N108000] [--rounds 3]
 
 The reference is an external binary of Smallenburg's ``Cell/mdCell.c`` built with its own Makefile
-flags, N = 4 k^3 FCC start, packfrac 0.01, elastic, no shear (how to build it:
-/work/shared/ANCHORS.md; no code of it is in this repository). It runs as a whole process in an
+flags, N = 4 k^3 FCC start, packfrac 0.01, elastic, no shear, a maxtime of ~3 x 10^5 collisions
+(how to build it: /work/shared/ANCHORS.md; no code of it is in this repository). It runs as a whole process in an
 empty temporary folder; its collision count is the last ``Collisions:`` line it prints, its N is
 read from the name of the ``press.n<N>...`` file it writes, its rate is collisions / wall time of
-the process (start-up included: < 1 % of a run of ~10^6 collisions).
+the process (start-up included).
 
 granshear runs :class:`granshear.edmd.System` at the same N and phi = 0.01 in these states:
 
@@ -18,16 +18,18 @@ granshear runs :class:`granshear.edmd.System` at the same N and phi = 0.01 in th
 - (e1, e2) = (0.80, 0.99), gamma_dot* = 0.0142, lower branch (Grad's lower T): the paper's
   strongly sheared state, gamma_dot L / sqrt(T) ~ 4 at N = 10976.
 
-Each System is warmed up (compile, 4 N collisions from the Maxwellian at its T), then every round
-runs the reference once and every granshear state once (M collisions each), in alternating order
-(odd rounds reversed), all in this process's CPU (the script pins itself to the last CPU it may
-use: run it under ``taskset -c 0``). A round's ratio is granshear's collisions/s over the
-reference's collisions/s measured in that round; the table gives the median over rounds and the
-range; ev/coll and cross/coll are events and cell crossings per collision, "stream" the share of
-the crossings due to the flow, (<|v_x|> - <|V_x|>) / sum_a <|v_a|> (lab v, peculiar V: what cells
-co-moving with the flow would save). ``--scan`` adds the N-scan: the worst sheared state at each extra binary's N, against
-that binary, and the cost per collision relative to N = 10976 (granshear's ns per collision at N
-over its ns per collision at 10976, both measured in the same rounds).
+Each System is warmed up (compile, 4 N collisions from the Maxwellian at its T). Then, in every
+round, each granshear state runs next to its own reference run (reference first in even rounds,
+granshear first in odd ones; states and N-groups in reversed order in odd rounds), as many
+collisions as the reference makes, all on this process's CPU (the script pins itself to the
+last CPU it may use: run it under ``taskset -c 0``). A pair's ratio is granshear's collisions/s
+over the reference's in the run next to it (this VM's speed drifts by factors within minutes:
+only adjacent runs compare); the table gives the median over rounds and the range. ev/coll and
+cross/coll are events and cell crossings per collision, "stream" the share of the crossings due
+to the flow, (<|v_x|> - <|V_x|>) / sum_a <|v_a|> (lab v, peculiar V: what cells co-moving with
+the flow would save). ``--scan`` adds the N-scan: the scan state at each extra binary's N,
+against that binary, and its cost per collision relative to N = 10976 (granshear's time per
+collision at N over that at 10976, rounds paired).
 
 Writes benchmarks/out/vs_smallenburg.json (machine header, per-round rates, events per collision).
 """
@@ -136,10 +138,10 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("reference", help="Smallenburg Cell binary built with N = 10976")
     ap.add_argument("--scan", nargs="*", default=[], help="binaries at other N (N-scan)")
-    ap.add_argument("--rounds", type=int, default=3)
-    ap.add_argument("--collisions", type=float, default=1e6,
-                    help="granshear collisions per state and round at N = 10976 (scaled ~N "
-                         "for the scan, within [3e5, 3e6])")
+    ap.add_argument("--rounds", type=int, default=6)
+    ap.add_argument("--collisions", type=float, default=0,
+                    help="granshear collisions per measurement (default: as many as the "
+                         "reference binary runs)")
     ap.add_argument("--states", nargs="*", default=list(STATES), choices=STATES)
     ap.add_argument("--scan-state", default="lower_0.0142", choices=STATES[1:])
     args = ap.parse_args(argv)
@@ -155,37 +157,36 @@ def main(argv=None):
     from granshear.io import timing_record, write_json
     load0 = os.getloadavg()
 
-    # the references' N (one short look at each binary would cost a full run: take it from the
-    # first round instead) -- here the main binary must be N = 10976
+    # each binary's N is read from its first run (which also warms the page cache)
     groups = [dict(binary=args.reference, states=list(args.states))]
     for b in args.scan:
         groups.append(dict(binary=b, states=[args.scan_state]))
     for g in groups:
-        g["ref"] = []
-        g["ref_cpu"] = []
         g["engines"] = None
-        g["rates"] = {s: [] for s in g["states"]}
+        g["ref"] = {st: [] for st in g["states"]}
+        g["ref_cpu"] = {st: [] for st in g["states"]}
+        g["rates"] = {st: [] for st in g["states"]}
+    # every granshear measurement is paired with a reference run next to it (alternately
+    # before and after): this VM's speed drifts by factors within minutes, so only adjacent
+    # runs compare
     for r in range(args.rounds):
         order = groups if r % 2 == 0 else groups[::-1]
         for g in order:
             if g["engines"] is None:
                 N, c, w, cpu = run_reference(g["binary"])
-                g["N"] = N
-                print(f"# {g['binary']}: N = {N}, warming up granshear", file=sys.stderr,
-                      flush=True)
-                g["engines"] = {s: Engine(s, N) for s in g["states"]}
-                g["M"] = int(min(max(3e5, args.collisions * N / 10976), 3e6))
-            seq = ["ref"] + g["states"]
-            if r % 2:
-                seq = seq[::-1]
-            for item in seq:
-                if item == "ref":
-                    N, c, w, cpu = run_reference(g["binary"])
-                    g["ref"].append(c / w)
-                    g["ref_cpu"].append(c / cpu if cpu > 0 else float("nan"))
-                    g["ref_collisions"] = c
-                else:
-                    g["rates"][item].append(g["engines"][item].timed(g["M"]))
+                g["N"], g["ref_collisions"] = N, c
+                print(f"# {g['binary']}: N = {N}, {c} collisions; warming up granshear",
+                      file=sys.stderr, flush=True)
+                g["engines"] = {st: Engine(st, N) for st in g["states"]}
+                g["M"] = int(args.collisions) if args.collisions else c
+            for st in (g["states"] if r % 2 == 0 else g["states"][::-1]):
+                for item in (("ref", st) if r % 2 == 0 else (st, "ref")):
+                    if item == "ref":
+                        N, c, w, cpu = run_reference(g["binary"])
+                        g["ref"][st].append(c / w)
+                        g["ref_cpu"][st].append(c / cpu if cpu > 0 else float("nan"))
+                    else:
+                        g["rates"][st].append(g["engines"][st].timed(g["M"]))
             print(f"# round {r + 1}/{args.rounds} N = {g['N']} done", file=sys.stderr,
                   flush=True)
 
@@ -195,13 +196,13 @@ def main(argv=None):
           f"{'ratio (median [min, max])':>28}{'ev/coll':>8}{'cross/coll':>11}{'stream':>7}")
     for g in groups:
         for s in g["states"]:
-            rr = [a / b for a, b in zip(g["rates"][s], g["ref"])]
+            rr = [a / b for a, b in zip(g["rates"][s], g["ref"][s])]
             m, lo, hi = median_range(rr)
             eng = g["engines"][s]
             row = dict(state=s, label=LABEL[s], N=g["N"], e1=eng.e1, e2=eng.e2,
                        gamma_dot=eng.gd, T_init=eng.T, gdL_sqrtT=eng.gdL_sqrtT,
                        reference=g["binary"], reference_collisions=g["ref_collisions"],
-                       reference_rates=g["ref"], reference_rates_cpu_time=g["ref_cpu"],
+                       reference_rates=g["ref"][s], reference_rates_cpu_time=g["ref_cpu"][s],
                        granshear_rates=g["rates"][s], collisions_per_round=g["M"],
                        ratio_median=m, ratio_min=lo, ratio_max=hi, ratios=rr, **eng.counts())
             if base10 is not None and s in base10["rates"] and g is not base10:
@@ -210,7 +211,7 @@ def main(argv=None):
                 row["cost_per_collision_vs_N10976"] = statistics.median(cr)
             rows.append(row)
             print(f"{LABEL[s]:<36}{g['N']:>7}{eng.gdL_sqrtT:>10.2f}"
-                  f"{statistics.median(g['rates'][s]):>12.3e}{statistics.median(g['ref']):>11.3e}"
+                  f"{statistics.median(g['rates'][s]):>12.3e}{statistics.median(g['ref'][s]):>11.3e}"
                   f"{m:>10.2f} [{lo:.2f}, {hi:.2f}]{'':>6}{row['events_per_collision']:>8.2f}"
                   f"{row['crossings_per_collision']:>11.2f}"
                   f"{row['streaming_share_of_crossings']:>7.2f}"

@@ -9,8 +9,12 @@ chunk's rate is divided by the first variant's chunk next to it.
 
 A variant is a source tree (its ``granshear`` is imported from there; NUMBA_CACHE_DIR is shared,
 numba keys the cache by source path) with optional ``@key=value`` settings: ``cell`` (cell side in
-d), ``N``, ``bpe`` and ``target`` (calendar buckets per entry, events per bucket). The case is the
-speed benchmark's: sheared (0.8, 0.99) at Grad's T = 1, phi = 0.01, N = 10^4. Prints, per variant,
+d), ``N``, ``bpe`` and ``target`` (calendar buckets per entry, events per bucket), ``relabel``
+(System's collisions per particle between renumberings in cell order, 0 = off), ``hugepages``
+(0/1: System's huge-page arena) and ``state``:
+``bench`` (default: sheared (0.8, 0.99) at Grad's T = 1), ``e0.8``, ``e0.9`` (constant e, Bagnold
+state at T = 1), ``lower`` ((0.8, 0.99), gamma_dot* = 0.0142, Grad's lower-branch T: the paper's
+strongly sheared state), ``elastic`` (unsheared); phi = 0.01, N = 10^4 unless ``N`` is set. Prints, per variant,
 the max / 75th percentile / median rate and the median ratio to the first variant with its
 quartiles; writes benchmarks/out/ab_edmd.json. Environment: ROUNDS (default 20), M (collisions
 per chunk, default 2 x 10^5).
@@ -25,7 +29,12 @@ import time
 from pathlib import Path
 
 OUT = Path(__file__).resolve().parent / "out" / "ab_edmd.json"
-KEYS = {"cell": float, "N": int, "bpe": float, "target": float}
+KEYS = {"cell": float, "N": int, "bpe": float, "target": float, "relabel": float, "state": str,
+        "hugepages": int}
+#: (e1, e2, gamma_dot or None = Grad's at T, T or "lower" = Grad's lower-branch T at gamma_dot)
+STATES = {"bench": (0.8, 0.99, None, 1.0), "e0.8": (0.8, 0.8, None, 1.0),
+          "e0.9": (0.9, 0.9, None, 1.0), "lower": (0.8, 0.99, 0.0142, "lower"),
+          "elastic": (1.0, 1.0, 0.0, 1.0)}
 
 
 def parse(spec):
@@ -36,6 +45,8 @@ def parse(spec):
         if k not in KEYS:
             raise SystemExit(f"variant {spec!r}: unknown setting {k!r} (allowed: {sorted(KEYS)})")
         kw[k] = KEYS[k](v)
+        if k == "state" and v not in STATES:
+            raise SystemExit(f"variant {spec!r}: unknown state {v!r} (allowed: {sorted(STATES)})")
     if not (Path(src) / "granshear" / "edmd").is_dir():
         raise SystemExit(f"variant {spec!r}: {src}/granshear/edmd is not a source tree")
     return str(Path(src).resolve()), kw
@@ -53,15 +64,22 @@ def load(src, kw):
     finally:
         sys.path.remove(src)
     N = kw.get("N", 10_000)
-    gd = float(theory.steady_state(0.8, 0.99, 1.0).gamma_dot)
+    e1, e2, gd, T = STATES[kw.get("state", "bench")]
+    if T == "lower":
+        T = float(min(theory.temperatures_at(e1, e2, gd)))
+    if gd is None:
+        gd = float(theory.steady_state(e1, e2, T).gamma_dot)
+    extra_sys = {"relabel": kw["relabel"]} if "relabel" in kw else {}
+    if "hugepages" in kw:
+        extra_sys["hugepages"] = bool(kw["hugepages"])
     alloc = system.CQ.cq_alloc
     if "bpe" in kw or "target" in kw:
         extra = {a: kw[b] for a, b in (("buckets_per_entry", "bpe"), ("target", "target"))
                  if b in kw}
         system.CQ.cq_alloc = lambda M, **k: alloc(M, **{**k, **extra})
     try:
-        s = edmd.System(N, gamma_dot=gd, e1=0.8, e2=0.99, T_init=1.0, seed=1,
-                        cell_size=kw.get("cell"))
+        s = edmd.System(N, gamma_dot=gd, e1=e1, e2=e2, T_init=T, seed=1,
+                        cell_size=kw.get("cell"), **extra_sys)
     finally:
         system.CQ.cq_alloc = alloc
     s.run(n_collisions=2 * N)

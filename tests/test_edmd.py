@@ -617,3 +617,58 @@ def test_state_rows_are_cache_line_aligned():
         s = System(N, gamma_dot=0.1, e1=0.9, e2=0.9, T_init=1.0, seed=1)
         assert s.R.shape == (N, 8) and s.R.flags["C_CONTIGUOUS"]
         assert s.R.ctypes.data % 64 == 0
+
+
+def _step_fixed(s, n, dt=5.0):
+    """Advance by n epochs of fixed length (sync times independent of the numbering: System.run's
+    chunk length comes from a sum over the particles, whose rounding follows their order)."""
+    for _ in range(n):
+        s.advance(dt, 2 ** 40)
+        s.sync(dt)
+
+
+@pytest.mark.parametrize("gd, e1, e2", [(0.0, 1.0, 1.0), (0.06, 0.8, 0.99)])
+def test_relabelling_in_cell_order_keeps_the_trajectory(gd, e1, e2):
+    """Renumbering the particles in cell order (kernels.relabel) moves every per-particle array
+    with its particle: the same trajectory bit for bit (in the original order), a consistent
+    calendar and cell records, and the slots in cell order right after a renumbering."""
+    kw = dict(gamma_dot=gd, e1=e1, e2=e2, T_init=1.0, seed=2)
+    a = System(800, relabel=0, **kw)
+    b = System(800, relabel=0.3, **kw)
+    assert b.relabel_every == 0.3 and a.relabel_every == 0.0
+    _step_fixed(a, 30)
+    _step_fixed(b, 30)
+    assert b._relabelled and not np.array_equal(b.label, np.arange(b.N))
+    assert np.array_equal(np.sort(b.label), np.arange(b.N))
+    assert a.n_collisions == b.n_collisions > 5000
+    np.testing.assert_array_equal(a.positions(), b.positions())
+    np.testing.assert_array_equal(a.velocities(), b.velocities())
+    np.testing.assert_array_equal(a.peculiar_velocities(), b.peculiar_velocities())
+    assert b.check_calendar()
+    b._relabel()
+    b.sync()
+    assert np.all(np.diff(b.cell) >= 0)
+    assert b.check_calendar()
+    np.testing.assert_array_equal(a.positions(), b.positions())
+
+
+def test_relabel_default_and_bad_input():
+    assert System(300, seed=1).relabel_every == 0.0
+    assert System(300, seed=1, relabel=1.0, log_collisions=10).relabel_every == 0.0
+    with pytest.raises(ValueError, match="relabel"):
+        System(300, seed=1, relabel=-1.0)
+
+
+def test_hugepage_arena_gives_the_same_trajectory():
+    """The state's arrays moved into one huge-page arena (System(hugepages=True)): same dtypes,
+    shapes and 64-byte aligned rows, and the same trajectory bit for bit."""
+    kw = dict(gamma_dot=0.05, e1=0.8, e2=0.99, T_init=1.0, seed=1)
+    a, b = System(1500, hugepages=False, **kw), System(1500, hugepages=True, **kw)
+    assert b.hugepages and not a.hugepages and not System(300, seed=1).hugepages
+    assert b.R.ctypes.data % 64 == 0 and b.R.dtype == a.R.dtype and b.cells.dtype == a.cells.dtype
+    for s in (a, b):
+        s.run(n_collisions=30000)
+    np.testing.assert_array_equal(a.R, b.R)
+    np.testing.assert_array_equal(a.cells, b.cells)
+    assert b.check_calendar()
+    np.testing.assert_array_equal(a.positions(), b.positions())

@@ -1007,6 +1007,59 @@ def fill_cells(cell, cells, link):
 
 
 @njit(cache=True)
+def relabel(pos, cells, link, tcol, pcol, ccol, tcell, count, lastt, rapid, key, label,
+            perm, inv, rtmp, ftmp, itmp, nc):
+    """Renumber the particles in cell order (all at one time, between chunks): slot s gets the
+    particle perm[s], where perm lists the members of cell 0, cell 1, ... (flat index, x
+    fastest), so the particles of neighbouring cells sit next to each other in memory and a scan
+    reads a few runs of rows instead of ~5 random lines. Every per-particle array moves with its
+    particle, partners are renamed (pcol), label[s] keeps the particle's original id; the
+    cell records are refilled in the new numbering. The caller rebuilds the calendar (key[:N]
+    moves too). A particle's data, and hence every contact time, are unchanged: only the
+    order of candidates within a scan and the calendar's tie-break among equal keys depend on
+    the numbering."""
+    N = pos.shape[0]
+    nc3 = nc * nc * nc
+    ov = overflow_slot(cells, 0)
+    s = 0
+    for c in range(nc3):
+        n = cells[c * KC]
+        for q in range(min(n, KC - 1)):
+            perm[s] = cells[c * KC + 1 + q]
+            s += 1
+        k = cells[ov + c]
+        while k >= 0:
+            perm[s] = k
+            s += 1
+            k = link[k]
+    for s in range(N):
+        inv[perm[s]] = s
+    rtmp[:, :] = pos
+    for s in range(N):
+        for a in range(8):
+            pos[s, a] = rtmp[perm[s], a]
+    for arr in (tcol, tcell, lastt):
+        ftmp[:] = arr
+        for s in range(N):
+            arr[s] = ftmp[perm[s]]
+    ftmp[:] = key[:N]
+    for s in range(N):
+        key[s] = ftmp[perm[s]]
+    for arr in (ccol, count, rapid, label):
+        itmp[:] = arr
+        for s in range(N):
+            arr[s] = itmp[perm[s]]
+    itmp[:] = pcol
+    for s in range(N):
+        pcol[s] = inv[itmp[perm[s]]]
+    cells[:ov] = 0
+    cells[ov:] = -1
+    for s in range(N):
+        cx, cy, cz, _ = pad_cell(s, pos)
+        cell_insert(s, cx + nc * (cy + nc * cz), cells, link)
+
+
+@njit(cache=True)
 def build_cells(pos, cells, link, ell, nc):
     """Cell records, and each particle's cell coordinates in pos[:, 7] (pad_set; direction -1
     until predict_all)."""

@@ -12,6 +12,7 @@ delta = L * frac(f0 + gamma_dot * t_epoch). Shifts are never accumulated.
 from __future__ import annotations
 
 import math
+import mmap
 
 import numpy as np
 
@@ -34,6 +35,31 @@ def aligned_zeros(shape, dtype, align=64):
     buf = np.zeros(n + align // size, dtype)
     off = (-buf.ctypes.data % align) // size
     return buf[off:off + n].reshape(shape)
+
+
+_HP = 2 << 20          # bytes of a transparent huge page
+
+
+def hugepage_arena(arrays):
+    """Copies of ``arrays`` in one anonymous mapping advised MADV_HUGEPAGE (each 64-byte aligned),
+    or the arrays themselves if the platform lacks it. The mapping lives as long as the views."""
+    if not hasattr(mmap, "MADV_HUGEPAGE"):
+        return list(arrays)
+    offs, n = [], 0
+    for a in arrays:
+        offs.append(n)
+        n += -(-a.nbytes // 64) * 64
+    size = -(-n // _HP) * _HP + _HP
+    m = mmap.mmap(-1, size, flags=mmap.MAP_PRIVATE | mmap.MAP_ANONYMOUS)
+    m.madvise(mmap.MADV_HUGEPAGE)
+    buf = np.frombuffer(m, np.uint8)
+    base = (-buf.ctypes.data) % _HP           # start on a huge-page boundary
+    out = []
+    for a, o in zip(arrays, offs):
+        v = buf[base + o: base + o + a.nbytes].view(a.dtype).reshape(a.shape)
+        v[...] = a
+        out.append(v)
+    return out
 
 
 class InelasticCollapseError(RuntimeError):
@@ -70,12 +96,24 @@ class System:
                      mid-plane y = L/2 is at rest, peculiar V = v - gamma_dot (y - L/2) e_x);
                      skips the random set-up
     log_collisions   : capacity of the collision log (t, i, k, v_n), 0 = off
+    hugepages        : keep the state's arrays in one transparent-huge-page arena
+                     (hugepage_arena; the trajectory is the same bit for bit). Off by default:
+                     measured at N = 10^5, 1.09 and 1.33 elastic, 0.99 on the lower branch;
+                     0.98 at N = 10^4 (docs/edmd.md)
+    relabel          : collisions per particle between renumberings of the particles in cell
+                     order (at a sync; kernels.relabel), 0 = never (default: measured, it does
+                     not pay on this machine even at N = 10^5, see docs/edmd.md). Off while
+                     the collision log is on (its ids are slots). positions(), velocities(),
+                     peculiar_velocities() are in the original particle order whatever the
+                     renumbering; the storage (R, pos, vel, cells, cell) is in slot order,
+                     ``label[s]`` is the original id of the particle in slot s.
     """
 
     def __init__(self, n_particles: int, phi: float = 0.01, gamma_dot: float = 0.0,
                  e1: float = 1.0, e2: float = 1.0, T_init: float = 1.0, seed: int = 0,
                  cell_size: float | None = None, strain=0.0, positions=None, velocities=None,
-                 box: float | None = None, log_collisions: int = 0):
+                 box: float | None = None, log_collisions: int = 0,
+                 relabel: float = 0.0, hugepages: bool = False):
         self.law = StepRestitution(e1, e2)
         N = int(n_particles)
         if N < 2:
@@ -179,6 +217,21 @@ class System:
         # N = 10^4 that is 140 kB less of a working set at the L2's edge
         self.cells = np.zeros(nc ** 3 * (K.KC + 1), K.cell_dtype(N))
         K.build_cells(self.R, self.cells, self.link, self.ell, nc)
+        if not (float(relabel) >= 0.0):
+            raise ValueError(f"relabel must be >= 0 (collisions per particle), got {relabel!r}")
+        self.relabel_every = 0.0 if log_collisions else float(relabel)
+        self.label = np.arange(N, dtype=np.int32)
+        self._relabelled = False
+        self._next_relabel = self.relabel_every * N
+        self.hugepages = bool(hugepages)
+        if self.hugepages:
+            names = ["R", "link", "_cand", "_tb", "tcol", "pcol", "ccol", "tcell", "count",
+                     "key", "cqi", "cqf", "ci", "lastt", "rapid", "_stamp", "cells"]
+            for nm, v in zip(names, hugepage_arena([getattr(self, nm) for nm in names])):
+                setattr(self, nm, v)
+            self.pos = self.R[:, 0:3]
+            self.vel = self.R[:, 3:6]
+            self.tloc = self.R[:, 6]
         self._predict_all()
 
     # ------------------------------------------------------------------ set-up helpers
@@ -233,6 +286,8 @@ class System:
             t = max(t, float(self.tloc.max()))
         K.sync_all(self.R, self.R, self.R, self.gamma_dot, self.L, self.acc, t)
         K.rebase(self.R, self.tcol, self.tcell, self.key, self.lastt, t)
+        if self.relabel_every > 0.0 and self.n_collisions >= self._next_relabel:
+            self._relabel()
         f = self.fp[K.F_F0] + self.gamma_dot * t
         fl = math.floor(f)
         self.fp[K.F_F0] = f - fl
@@ -251,6 +306,30 @@ class System:
         self.t_epoch += t
         self.fp[K.F_TEPOCH] = self.t_epoch
         return t
+
+    def _relabel(self):
+        """Renumber the particles in cell order (kernels.relabel); the caller rebuilds the
+        calendar."""
+        N = self.N
+        if not hasattr(self, "_rtmp"):
+            self._rtmp = np.empty((N, 8))
+            self._perm = np.empty(N, np.int32)
+            self._inv = np.empty(N, np.int32)
+            self._ftmp = np.empty(N)
+            self._itmp = np.empty(N, np.int32)
+        K.relabel(self.R, self.cells, self.link, self.tcol, self.pcol, self.ccol, self.tcell,
+                  self.count, self.lastt, self.rapid, self.key, self.label, self._perm,
+                  self._inv, self._rtmp, self._ftmp, self._itmp, self.nc)
+        self._relabelled = True
+        self._next_relabel = self.n_collisions + self.relabel_every * N
+
+    def _original_order(self, a):
+        """Rows of a per-slot array in the original particle order (see ``label``)."""
+        if not self._relabelled:
+            return a
+        out = np.empty_like(a)
+        out[self.label] = a
+        return out
 
     def read_acc(self) -> np.ndarray:
         """Return and reset the accumulators (see kernels.A_*)."""
@@ -322,13 +401,14 @@ class System:
             raise RuntimeError("state not synced: call sync() first")
 
     def positions(self) -> np.ndarray:
+        """Positions in the original particle order."""
         self._check_synced()
-        return self.pos.copy()
+        return self._original_order(self.pos).copy()
 
     def velocities(self) -> np.ndarray:
-        """Lab-frame velocities."""
+        """Lab-frame velocities in the original particle order."""
         self._check_synced()
-        return self.vel.copy()
+        return self._original_order(self.vel).copy()
 
     def peculiar_velocities(self) -> np.ndarray:
         """V = v - gamma_dot * (y - L/2) e_x with y folded into [0, L) (the lab frame has the
@@ -337,7 +417,7 @@ class System:
         y = self.pos[:, 1] - self.L * np.floor(self.pos[:, 1] / self.L)
         V = self.vel.copy()
         V[:, 0] -= self.gamma_dot * (y - K.FRAME * self.L)
-        return V
+        return self._original_order(V)
 
     def temperature(self) -> float:
         V = self.peculiar_velocities()

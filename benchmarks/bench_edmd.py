@@ -3,7 +3,10 @@
     .venv/bin/python benchmarks/bench_edmd.py            # full (a few minutes)
     .venv/bin/python benchmarks/bench_edmd.py --quick    # smaller counts
 
-Prints a table and writes benchmarks/out/edmd_speed.json (machine info, load, command).
+Prints a table and writes benchmarks/out/edmd_speed.json (machine info, load, command). The
+absolute rates drift with this VM (see docs/edmd.md): compare versions with ab_edmd.py and codes
+with bench_vs_smallenburg.py; the fractions (run_shear's sampling around the kernel) and counts
+(events and crossings per collision) are what this script's figures are good for.
 The process is pinned to one CPU and BLAS threads are off, so the number is one core's.
 """
 from __future__ import annotations
@@ -15,6 +18,8 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+
+import numpy as np
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
@@ -70,6 +75,38 @@ def measure(N, gamma_dot, e1, e2, T, cell_size=None, n_coll=None, seed=1):
                 collisions_timed=M3)
 
 
+def sampling_overhead(N=10_976, n_samples=60, seed=1):
+    """run_shear's own cost around the kernel, as a fraction of the kernel's time in the same run:
+    per sample (its default length, 0.5 / nu: ~N/4 collisions) the sync + read_acc and the
+    y-profile, at the paper's strongly sheared state ((0.80, 0.99), gamma_dot* = 0.0142, Grad's
+    lower-branch T)."""
+    from granshear import theory
+    from granshear.edmd import System
+    from granshear.edmd import kernels as K
+    from granshear.edmd.system import enskog_collision_frequency
+    gd = 0.0142
+    T = float(min(theory.temperatures_at(0.8, 0.99, gd)))
+    s = System(N, gamma_dot=gd, e1=0.8, e2=0.99, T_init=T, seed=seed)
+    s.run(n_collisions=4 * N)
+    dt = 0.5 / enskog_collision_frequency(T, s.phi)
+    pc, pv = np.zeros(16), np.zeros(16)
+    K.y_profile(s.pos, s.vel, gd, s.L, 16, pc, pv)           # compiled / loaded outside the timing
+    ta = ts = tp = 0.0
+    n0 = s.n_collisions
+    for _ in range(n_samples):
+        t0 = time.perf_counter()
+        s.advance(dt, 2 ** 40)
+        t1 = time.perf_counter()
+        s.sync(dt)
+        s.read_acc()
+        t2 = time.perf_counter()
+        K.y_profile(s.pos, s.vel, gd, s.L, 16, pc, pv)
+        t3 = time.perf_counter()
+        ta, ts, tp = ta + t1 - t0, ts + t2 - t1, tp + t3 - t2
+    return dict(N=N, gamma_dot=gd, T_init=T, collisions_per_sample=(s.n_collisions - n0) / n_samples,
+                sync_fraction_of_kernel=ts / ta, y_profile_fraction_of_kernel=tp / ta)
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
@@ -86,6 +123,12 @@ def main():
     gd = float(theory.steady_state(e1, e2, T).gamma_dot)    # a Grad state point (upper branch)
     scale = 0.3 if args.quick else 1.0
     rows = {"compile": compile_times()}
+    rows["sampling"] = sampling_overhead()
+    q = rows["sampling"]
+    print(f"run_shear sampling around the kernel (lower branch gd* = 0.0142, N = {q['N']}, "
+          f"{q['collisions_per_sample']:.0f} collisions per sample): sync + read_acc "
+          f"{100 * q['sync_fraction_of_kernel']:.2f} %, y-profile "
+          f"{100 * q['y_profile_fraction_of_kernel']:.2f} % of the kernel's time")
     print(f"numba compile: cold cache {rows['compile']['cold_cache_s']:.1f} s, warm cache "
           f"{rows['compile']['warm_cache_s']:.1f} s (import + N=200 run, fresh processes)")
     print(f"{'case':<34}{'N':>8}{'cell':>7}{'coll/s':>11}{'best':>11}{'ev/coll':>9}{'ns/ev':>8}")

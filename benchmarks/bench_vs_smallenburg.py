@@ -5,7 +5,7 @@
 
 The reference is an external binary of Smallenburg's ``Cell/mdCell.c`` built with its own Makefile
 flags, N = 4 k^3 FCC start, packfrac 0.01, elastic, no shear, a maxtime of ~3 x 10^5 collisions
-(how to build it: /work/shared/ANCHORS.md; no code of it is in this repository). It runs as a whole process in an
+(how to build it: docs/edmd.md, Speed; no code of it is in this repository). It runs as a whole process in an
 empty temporary folder; its collision count is the last ``Collisions:`` line it prints, its N is
 read from the name of the ``press.n<N>...`` file it writes, its rate is collisions / wall time of
 the process (start-up included).

@@ -8,7 +8,7 @@ flags, N = 4 k^3 FCC start, packfrac 0.01, elastic, no shear, a maxtime of ~3 x 
 (how to build it: docs/edmd.md, Speed; no code of it is in this repository). It runs as a whole process in an
 empty temporary folder; its collision count is the last ``Collisions:`` line it prints, its N is
 read from the name of the ``press.n<N>...`` file it writes, its rate is collisions / wall time of
-the process (start-up included).
+the process (start-up included: ~1.5 % of a run at N = 10976, ~5 % at 108000).
 
 granshear runs :class:`granshear.edmd.System` at the same N and phi = 0.01 in these states:
 

@@ -1017,7 +1017,8 @@ def relabel(pos, cells, link, tcol, pcol, ccol, tcell, count, lastt, rapid, key,
     cell records are refilled in the new numbering. The caller rebuilds the calendar (key[:N]
     moves too). A particle's data, and hence every contact time, are unchanged: only the
     order of candidates within a scan and the calendar's tie-break among equal keys depend on
-    the numbering."""
+    the numbering. (Measured at N = 10^5: within noise of no renumbering, see docs/edmd.md; at
+    ~0.5 particles per cell a scan's candidates are on different lines in any order.)"""
     N = pos.shape[0]
     nc3 = nc * nc * nc
     ov = overflow_slot(cells, 0)

@@ -114,6 +114,9 @@ class System:
                  cell_size: float | None = None, strain=0.0, positions=None, velocities=None,
                  box: float | None = None, log_collisions: int = 0,
                  relabel: float = 0.0, hugepages: bool = False):
+        if not (float(relabel) >= 0.0):
+            raise ValueError(f"relabel must be >= 0 (collisions per particle between "
+                             f"renumberings; 0 = never), got {relabel!r}")
         self.law = StepRestitution(e1, e2)
         N = int(n_particles)
         if N < 2:
@@ -217,8 +220,6 @@ class System:
         # N = 10^4 that is 140 kB less of a working set at the L2's edge
         self.cells = np.zeros(nc ** 3 * (K.KC + 1), K.cell_dtype(N))
         K.build_cells(self.R, self.cells, self.link, self.ell, nc)
-        if not (float(relabel) >= 0.0):
-            raise ValueError(f"relabel must be >= 0 (collisions per particle), got {relabel!r}")
         self.relabel_every = 0.0 if log_collisions else float(relabel)
         self.label = np.arange(N, dtype=np.int32)
         self._relabelled = False

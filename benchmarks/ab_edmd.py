@@ -30,7 +30,7 @@ from pathlib import Path
 
 OUT = Path(__file__).resolve().parent / "out" / "ab_edmd.json"
 KEYS = {"cell": float, "N": int, "bpe": float, "target": float, "relabel": float, "state": str,
-        "hugepages": int}
+        "hugepages": int, "interleave": int}
 #: (e1, e2, gamma_dot or None = Grad's at T, T or "lower" = Grad's lower-branch T at gamma_dot)
 STATES = {"bench": (0.8, 0.99, None, 1.0), "e0.8": (0.8, 0.8, None, 1.0),
           "e0.9": (0.9, 0.9, None, 1.0), "lower": (0.8, 0.99, 0.0142, "lower"),
@@ -70,8 +70,9 @@ def load(src, kw):
     if gd is None:
         gd = float(theory.steady_state(e1, e2, T).gamma_dot)
     extra_sys = {"relabel": kw["relabel"]} if "relabel" in kw else {}
-    if "hugepages" in kw:
-        extra_sys["hugepages"] = bool(kw["hugepages"])
+    for k in ("hugepages", "interleave"):
+        if k in kw:
+            extra_sys[k] = bool(kw[k])
     alloc = system.CQ.cq_alloc
     if "bpe" in kw or "target" in kw:
         extra = {a: kw[b] for a, b in (("buckets_per_entry", "bpe"), ("target", "target"))

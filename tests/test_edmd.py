@@ -672,3 +672,31 @@ def test_hugepage_arena_gives_the_same_trajectory():
     np.testing.assert_array_equal(a.cells, b.cells)
     assert b.check_calendar()
     np.testing.assert_array_equal(a.positions(), b.positions())
+
+
+def test_interleaved_scalars_give_the_same_trajectory():
+    """Per-particle scalars interleaved in records (System(interleave=True), the default from
+    INTERLEAVE_MIN_N on: tcol, tcell, lastt, key and pcol, ccol, count, rapid as strided views)
+    give the run of separate arrays bit for bit, with a consistent calendar; bad combinations
+    are refused before any work."""
+    from granshear.edmd.system import INTERLEAVE_MIN_N
+    kw = dict(gamma_dot=0.05, e1=0.8, e2=0.99, T_init=1.0, seed=1)
+    a, b = System(1500, **kw), System(1500, interleave=True, **kw)
+    assert b.interleave and not a.interleave and b.tcol.strides == (32,)
+    assert b.key.shape == (b.N + 1,) and b.pcol.strides == (16,)
+    assert System(INTERLEAVE_MIN_N, seed=1).interleave
+    for s in (a, b):
+        s.run(n_collisions=30000)
+    np.testing.assert_array_equal(a.R, b.R)
+    np.testing.assert_array_equal(a.cells, b.cells)
+    np.testing.assert_array_equal(a.count, b.count)
+    np.testing.assert_array_equal(a.key, b.key)
+    assert b.check_calendar()
+    with pytest.raises(ValueError, match="interleave"):
+        System(300, seed=1, hugepages=True, interleave=True)
+    c = System(800, relabel=0.3, interleave=True, **kw)        # renumbering through the views
+    d = System(800, relabel=0.3, **kw)
+    _step_fixed(c, 20)
+    _step_fixed(d, 20)
+    assert c._relabelled and c.check_calendar()
+    np.testing.assert_array_equal(c.positions(), d.positions())

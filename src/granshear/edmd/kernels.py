@@ -1006,6 +1006,15 @@ def fill_cells(cell, cells, link):
         cell_insert(i, cell[i], cells, link)
 
 
+@njit(cache=True, _nrt=False)
+def _permute(arr, tmp, perm):
+    """arr[s] = arr[perm[s]] for s < len(perm) (through tmp; arr may be a strided view)."""
+    for s in range(perm.shape[0]):
+        tmp[s] = arr[s]
+    for s in range(perm.shape[0]):
+        arr[s] = tmp[perm[s]]
+
+
 @njit(cache=True)
 def relabel(pos, cells, link, tcol, pcol, ccol, tcell, count, lastt, rapid, key, label,
             perm, inv, rtmp, ftmp, itmp, nc):
@@ -1039,18 +1048,16 @@ def relabel(pos, cells, link, tcol, pcol, ccol, tcell, count, lastt, rapid, key,
     for s in range(N):
         for a in range(8):
             pos[s, a] = rtmp[perm[s], a]
-    for arr in (tcol, tcell, lastt):
-        ftmp[:] = arr
-        for s in range(N):
-            arr[s] = ftmp[perm[s]]
-    ftmp[:] = key[:N]
+    _permute(tcol, ftmp, perm)
+    _permute(tcell, ftmp, perm)
+    _permute(lastt, ftmp, perm)
+    _permute(key, ftmp, perm)          # key[:N] (entry N, the shift event, stays)
+    _permute(ccol, itmp, perm)
+    _permute(count, itmp, perm)
+    _permute(rapid, itmp, perm)
+    _permute(label, itmp, perm)
     for s in range(N):
-        key[s] = ftmp[perm[s]]
-    for arr in (ccol, count, rapid, label):
-        itmp[:] = arr
-        for s in range(N):
-            arr[s] = itmp[perm[s]]
-    itmp[:] = pcol
+        itmp[s] = pcol[s]
     for s in range(N):
         pcol[s] = inv[itmp[perm[s]]]
     cells[:ov] = 0

@@ -39,6 +39,10 @@ def aligned_zeros(shape, dtype, align=64):
 
 _HP = 2 << 20          # bytes of a transparent huge page
 
+#: System(interleave=None) interleaves the per-particle scalars from this N on (measured: 1.12
+#: at N = 108000, 1.015 at 10976 on the lower branch, see docs/edmd.md)
+INTERLEAVE_MIN_N = 20_000
+
 
 def hugepage_arena(arrays):
     """Copies of ``arrays`` in one anonymous mapping advised MADV_HUGEPAGE (each 64-byte aligned),
@@ -96,6 +100,13 @@ class System:
                      mid-plane y = L/2 is at rest, peculiar V = v - gamma_dot (y - L/2) e_x);
                      skips the random set-up
     log_collisions   : capacity of the collision log (t, i, k, v_n), 0 = off
+    interleave       : keep each particle's candidate time, crossing time, last collision time
+                     and calendar key in one 32-byte record, and its partner, partner's
+                     counter, counter and collapse count in one 16-byte record (the arrays
+                     tcol, tcell, lastt, key, pcol, ccol, count, rapid are strided views): an
+                     event then loads 2 lines instead of ~7 for them. Same trajectory bit for
+                     bit. Default (None): on from N = INTERLEAVE_MIN_N (measured 1.12 at
+                     N = 10^5, 1.015 at 10^4; docs/edmd.md)
     hugepages        : keep the state's arrays in one transparent-huge-page arena
                      (hugepage_arena; the trajectory is the same bit for bit). Off by default:
                      measured at N = 10^5, 1.09 and 1.33 elastic, 0.99 on the lower branch;
@@ -113,12 +124,18 @@ class System:
                  e1: float = 1.0, e2: float = 1.0, T_init: float = 1.0, seed: int = 0,
                  cell_size: float | None = None, strain=0.0, positions=None, velocities=None,
                  box: float | None = None, log_collisions: int = 0,
-                 relabel: float = 0.0, hugepages: bool = False):
+                 relabel: float = 0.0, hugepages: bool = False,
+                 interleave: bool | None = None):
         if not (float(relabel) >= 0.0):
             raise ValueError(f"relabel must be >= 0 (collisions per particle between "
                              f"renumberings; 0 = never), got {relabel!r}")
+        if hugepages and interleave:
+            raise ValueError("hugepages=True and interleave=True cannot be combined "
+                             "(the arena copies contiguous arrays only)")
         self.law = StepRestitution(e1, e2)
         N = int(n_particles)
+        if interleave is None:
+            interleave = N >= INTERLEAVE_MIN_N and not hugepages
         if N < 2:
             raise ValueError(f"n_particles must be >= 2, got {n_particles!r}")
         self.N = N
@@ -185,15 +202,30 @@ class System:
         self.link = np.zeros(N, np.int32)
         self._cand = np.zeros(N + 8, np.int32)   # scratch of the scans: candidates, times
         self._tb = np.zeros((8, N + 8))
-        self.tcol = np.full(N, np.inf)
-        self.pcol = np.zeros(N, np.int32)
-        self.ccol = np.zeros(N, np.int32)
-        self.tcell = np.full(N, np.inf)
-        self.count = np.zeros(N, np.int32)
-        self.key = np.full(N + 1, np.inf)          # event calendar: keys + a calendar queue
+        if interleave:
+            # a particle's times and key in one 32-byte record, its partner, counters in one
+            # 16-byte record (strided views): an event reads 2 lines instead of ~7
+            self._F = aligned_zeros((N + 1, 4), np.float64)
+            self._I = aligned_zeros((N, 4), np.int32)
+            self.tcol, self.tcell, self.lastt = self._F[:N, 0], self._F[:N, 1], self._F[:N, 2]
+            self.key = self._F[:, 3]
+            self.pcol, self.ccol, self.count, self.rapid = (self._I[:, q] for q in range(4))
+            self.tcol[:] = np.inf
+            self.tcell[:] = np.inf
+            self.key[:] = np.inf
+        else:
+            self.tcol = np.full(N, np.inf)
+            self.pcol = np.zeros(N, np.int32)
+            self.ccol = np.zeros(N, np.int32)
+            self.tcell = np.full(N, np.inf)
+            self.count = np.zeros(N, np.int32)
+            self.key = np.full(N + 1, np.inf)          # event calendar: keys + a calendar queue
         self.cqi, self.cqf, self.ci = CQ.cq_alloc(N + 1)
-        self.lastt = np.full(N, -np.inf)
-        self.rapid = np.zeros(N, np.int32)
+        if interleave:
+            self.lastt[:] = -np.inf
+        else:
+            self.lastt = np.full(N, -np.inf)
+            self.rapid = np.zeros(N, np.int32)
         self.fp = np.zeros(K.N_FP)
         self.ip = np.zeros(K.N_IP, np.int64)
         self.acc = np.zeros(K.N_ACC)
@@ -225,6 +257,7 @@ class System:
         self._relabelled = False
         self._next_relabel = self.relabel_every * N
         self.hugepages = bool(hugepages)
+        self.interleave = bool(interleave)
         if self.hugepages:
             names = ["R", "link", "_cand", "_tb", "tcol", "pcol", "ccol", "tcell", "count",
                      "key", "cqi", "cqf", "ci", "lastt", "rapid", "_stamp", "cells"]

@@ -12,6 +12,7 @@ delta = L * frac(f0 + gamma_dot * t_epoch). Shifts are never accumulated.
 from __future__ import annotations
 
 import math
+import mmap
 
 import numpy as np
 
@@ -34,6 +35,35 @@ def aligned_zeros(shape, dtype, align=64):
     buf = np.zeros(n + align // size, dtype)
     off = (-buf.ctypes.data % align) // size
     return buf[off:off + n].reshape(shape)
+
+
+_HP = 2 << 20          # bytes of a transparent huge page
+
+#: System(interleave=None) interleaves the per-particle scalars from this N on (measured: 1.12
+#: at N = 108000, 1.015 at 10976 on the lower branch, see docs/edmd.md)
+INTERLEAVE_MIN_N = 20_000
+
+
+def hugepage_arena(arrays):
+    """Copies of ``arrays`` in one anonymous mapping advised MADV_HUGEPAGE (each 64-byte aligned),
+    or the arrays themselves if the platform lacks it. The mapping lives as long as the views."""
+    if not hasattr(mmap, "MADV_HUGEPAGE"):
+        return list(arrays)
+    offs, n = [], 0
+    for a in arrays:
+        offs.append(n)
+        n += -(-a.nbytes // 64) * 64
+    size = -(-n // _HP) * _HP + _HP
+    m = mmap.mmap(-1, size, flags=mmap.MAP_PRIVATE | mmap.MAP_ANONYMOUS)
+    m.madvise(mmap.MADV_HUGEPAGE)
+    buf = np.frombuffer(m, np.uint8)
+    base = (-buf.ctypes.data) % _HP           # start on a huge-page boundary
+    out = []
+    for a, o in zip(arrays, offs):
+        v = buf[base + o: base + o + a.nbytes].view(a.dtype).reshape(a.shape)
+        v[...] = a
+        out.append(v)
+    return out
 
 
 class InelasticCollapseError(RuntimeError):
@@ -70,14 +100,42 @@ class System:
                      mid-plane y = L/2 is at rest, peculiar V = v - gamma_dot (y - L/2) e_x);
                      skips the random set-up
     log_collisions   : capacity of the collision log (t, i, k, v_n), 0 = off
+    interleave       : keep each particle's candidate time, crossing time, last collision time
+                     and calendar key in one 32-byte record, and its partner, partner's
+                     counter, counter and collapse count in one 16-byte record (the arrays
+                     tcol, tcell, lastt, key, pcol, ccol, count, rapid are strided views): an
+                     event then loads 2 lines instead of ~7 for them. Same trajectory bit for
+                     bit. Default (None): on from N = INTERLEAVE_MIN_N (measured 1.12 at
+                     N = 10^5, 1.015 at 10^4; docs/edmd.md)
+    hugepages        : keep the state's arrays in one transparent-huge-page arena
+                     (hugepage_arena; the trajectory is the same bit for bit). Off by default:
+                     measured at N = 10^5, 1.09 and 1.33 elastic, 0.99 on the lower branch;
+                     0.98 at N = 10^4 (docs/edmd.md)
+    relabel          : collisions per particle between renumberings of the particles in cell
+                     order (at a sync; kernels.relabel), 0 = never (default: measured, it does
+                     not pay on this machine even at N = 10^5, see docs/edmd.md). Off while
+                     the collision log is on (its ids are slots). positions(), velocities(),
+                     peculiar_velocities() are in the original particle order whatever the
+                     renumbering; the storage (R, pos, vel, cells, cell) is in slot order,
+                     ``label[s]`` is the original id of the particle in slot s.
     """
 
     def __init__(self, n_particles: int, phi: float = 0.01, gamma_dot: float = 0.0,
                  e1: float = 1.0, e2: float = 1.0, T_init: float = 1.0, seed: int = 0,
                  cell_size: float | None = None, strain=0.0, positions=None, velocities=None,
-                 box: float | None = None, log_collisions: int = 0):
+                 box: float | None = None, log_collisions: int = 0,
+                 relabel: float = 0.0, hugepages: bool = False,
+                 interleave: bool | None = None):
+        if not (float(relabel) >= 0.0):
+            raise ValueError(f"relabel must be >= 0 (collisions per particle between "
+                             f"renumberings; 0 = never), got {relabel!r}")
+        if hugepages and interleave:
+            raise ValueError("hugepages=True and interleave=True cannot be combined "
+                             "(the arena copies contiguous arrays only)")
         self.law = StepRestitution(e1, e2)
         N = int(n_particles)
+        if interleave is None:
+            interleave = N >= INTERLEAVE_MIN_N and not hugepages
         if N < 2:
             raise ValueError(f"n_particles must be >= 2, got {n_particles!r}")
         self.N = N
@@ -144,15 +202,30 @@ class System:
         self.link = np.zeros(N, np.int32)
         self._cand = np.zeros(N + 8, np.int32)   # scratch of the scans: candidates, times
         self._tb = np.zeros((8, N + 8))
-        self.tcol = np.full(N, np.inf)
-        self.pcol = np.zeros(N, np.int32)
-        self.ccol = np.zeros(N, np.int32)
-        self.tcell = np.full(N, np.inf)
-        self.count = np.zeros(N, np.int32)
-        self.key = np.full(N + 1, np.inf)          # event calendar: keys + a calendar queue
+        if interleave:
+            # a particle's times and key in one 32-byte record, its partner, counters in one
+            # 16-byte record (strided views): an event reads 2 lines instead of ~7
+            self._F = aligned_zeros((N + 1, 4), np.float64)
+            self._I = aligned_zeros((N, 4), np.int32)
+            self.tcol, self.tcell, self.lastt = self._F[:N, 0], self._F[:N, 1], self._F[:N, 2]
+            self.key = self._F[:, 3]
+            self.pcol, self.ccol, self.count, self.rapid = (self._I[:, q] for q in range(4))
+            self.tcol[:] = np.inf
+            self.tcell[:] = np.inf
+            self.key[:] = np.inf
+        else:
+            self.tcol = np.full(N, np.inf)
+            self.pcol = np.zeros(N, np.int32)
+            self.ccol = np.zeros(N, np.int32)
+            self.tcell = np.full(N, np.inf)
+            self.count = np.zeros(N, np.int32)
+            self.key = np.full(N + 1, np.inf)          # event calendar: keys + a calendar queue
         self.cqi, self.cqf, self.ci = CQ.cq_alloc(N + 1)
-        self.lastt = np.full(N, -np.inf)
-        self.rapid = np.zeros(N, np.int32)
+        if interleave:
+            self.lastt[:] = -np.inf
+        else:
+            self.lastt = np.full(N, -np.inf)
+            self.rapid = np.zeros(N, np.int32)
         self.fp = np.zeros(K.N_FP)
         self.ip = np.zeros(K.N_IP, np.int64)
         self.acc = np.zeros(K.N_ACC)
@@ -179,6 +252,20 @@ class System:
         # N = 10^4 that is 140 kB less of a working set at the L2's edge
         self.cells = np.zeros(nc ** 3 * (K.KC + 1), K.cell_dtype(N))
         K.build_cells(self.R, self.cells, self.link, self.ell, nc)
+        self.relabel_every = 0.0 if log_collisions else float(relabel)
+        self.label = np.arange(N, dtype=np.int32)
+        self._relabelled = False
+        self._next_relabel = self.relabel_every * N
+        self.hugepages = bool(hugepages)
+        self.interleave = bool(interleave)
+        if self.hugepages:
+            names = ["R", "link", "_cand", "_tb", "tcol", "pcol", "ccol", "tcell", "count",
+                     "key", "cqi", "cqf", "ci", "lastt", "rapid", "_stamp", "cells"]
+            for nm, v in zip(names, hugepage_arena([getattr(self, nm) for nm in names])):
+                setattr(self, nm, v)
+            self.pos = self.R[:, 0:3]
+            self.vel = self.R[:, 3:6]
+            self.tloc = self.R[:, 6]
         self._predict_all()
 
     # ------------------------------------------------------------------ set-up helpers
@@ -233,6 +320,8 @@ class System:
             t = max(t, float(self.tloc.max()))
         K.sync_all(self.R, self.R, self.R, self.gamma_dot, self.L, self.acc, t)
         K.rebase(self.R, self.tcol, self.tcell, self.key, self.lastt, t)
+        if self.relabel_every > 0.0 and self.n_collisions >= self._next_relabel:
+            self._relabel()
         f = self.fp[K.F_F0] + self.gamma_dot * t
         fl = math.floor(f)
         self.fp[K.F_F0] = f - fl
@@ -251,6 +340,30 @@ class System:
         self.t_epoch += t
         self.fp[K.F_TEPOCH] = self.t_epoch
         return t
+
+    def _relabel(self):
+        """Renumber the particles in cell order (kernels.relabel); the caller rebuilds the
+        calendar."""
+        N = self.N
+        if not hasattr(self, "_rtmp"):
+            self._rtmp = np.empty((N, 8))
+            self._perm = np.empty(N, np.int32)
+            self._inv = np.empty(N, np.int32)
+            self._ftmp = np.empty(N)
+            self._itmp = np.empty(N, np.int32)
+        K.relabel(self.R, self.cells, self.link, self.tcol, self.pcol, self.ccol, self.tcell,
+                  self.count, self.lastt, self.rapid, self.key, self.label, self._perm,
+                  self._inv, self._rtmp, self._ftmp, self._itmp, self.nc)
+        self._relabelled = True
+        self._next_relabel = self.n_collisions + self.relabel_every * N
+
+    def _original_order(self, a):
+        """Rows of a per-slot array in the original particle order (see ``label``)."""
+        if not self._relabelled:
+            return a
+        out = np.empty_like(a)
+        out[self.label] = a
+        return out
 
     def read_acc(self) -> np.ndarray:
         """Return and reset the accumulators (see kernels.A_*)."""
@@ -322,13 +435,14 @@ class System:
             raise RuntimeError("state not synced: call sync() first")
 
     def positions(self) -> np.ndarray:
+        """Positions in the original particle order."""
         self._check_synced()
-        return self.pos.copy()
+        return self._original_order(self.pos).copy()
 
     def velocities(self) -> np.ndarray:
-        """Lab-frame velocities."""
+        """Lab-frame velocities in the original particle order."""
         self._check_synced()
-        return self.vel.copy()
+        return self._original_order(self.vel).copy()
 
     def peculiar_velocities(self) -> np.ndarray:
         """V = v - gamma_dot * (y - L/2) e_x with y folded into [0, L) (the lab frame has the
@@ -337,7 +451,7 @@ class System:
         y = self.pos[:, 1] - self.L * np.floor(self.pos[:, 1] / self.L)
         V = self.vel.copy()
         V[:, 0] -= self.gamma_dot * (y - K.FRAME * self.L)
-        return V
+        return self._original_order(V)
 
     def temperature(self) -> float:
         V = self.peculiar_velocities()

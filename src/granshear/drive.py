@@ -175,14 +175,22 @@ class Sampling:
     target: ErrorTarget | None = None
 
 
-def sample(engine, target: ErrorTarget | None = None) -> Sampling:
-    """Advance ``engine`` sample by sample until it stops itself or ``target`` is met; finish it."""
+def sample(engine, target: ErrorTarget | None = None, control=None) -> Sampling:
+    """Advance ``engine`` sample by sample until it stops itself or ``target`` is met; finish it.
+
+    ``control`` (:mod:`granshear.control`: a stress controller, a shear-rate ramp) is consulted
+    after every advance, ``control.update(engine)``; a string it returns ends the run (the
+    sampling's ``stop``, not a flag)."""
     while True:
         stop = engine.advance()
         if stop is not None:
             if stop != BUDGET:
                 engine.flags.append(stop)
             break
+        if control is not None:
+            stop = control.update(engine)
+            if stop is not None:
+                break
         if target is not None and target.due(engine.n_samples):
             if target.met(engine.analyse([]), engine.n_samples):
                 stop = TARGET
@@ -191,17 +199,17 @@ def sample(engine, target: ErrorTarget | None = None) -> Sampling:
     return Sampling(stop, target)
 
 
-def run(engine, rel_error: float | None = None):
+def run(engine, rel_error: float | None = None, control=None):
     """Drive ``engine`` (see the module docstring) to its :class:`ShearRunResult`.
 
     ``rel_error`` None: a fixed-length run to the engine's collision budget. Otherwise the run
     stops when the error target is met (:class:`ErrorTarget`) and the budget is the cap; a run
-    that reaches the cap first is flagged :data:`NOT_REACHED`.
+    that reaches the cap first is flagged :data:`NOT_REACHED`. ``control``: see :func:`sample`.
     """
     target = None
     if rel_error is not None:
         target = ErrorTarget(rel_error, ("T", "eta") if engine.gamma_dot > 0 else ("T",))
-    sampling = sample(engine, target)
+    sampling = sample(engine, target, control)
     an = engine.analyse(engine.flags) if engine.n_samples >= engine.min_samples else None
     res = engine.result(an)
     if target is not None:

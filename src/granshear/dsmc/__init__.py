@@ -76,7 +76,8 @@ Layout (the same shape as :mod:`granshear.edmd`)
 -------------------------------------------------
 - :mod:`.kernels`      numba kernels: xoshiro256**, initial velocities, streaming, the steps
 - :mod:`.system`       :class:`System`: state, set-up, chunked driver; :func:`simulate`, :class:`DSMCTrace`
-- :mod:`.shear`        :func:`run_shear` (steady shear -> ShearRunResult) and its analysis
+- :mod:`.shear`        :func:`run_shear` (steady shear -> ShearRunResult) and its analysis;
+  :func:`run_stress` (imposed stress) and :func:`run_ramp` (shear-rate ramp), :mod:`granshear.control`
 - :mod:`.cooling`      :func:`run_cooling` (homogeneous cooling, Haff's law) -> :class:`CoolingResult`
 - :mod:`.timestep`     :func:`extrapolate_dt`, :func:`dt_scan`: the time-step error and Δt → 0
 - :mod:`.theory_refs`  Grad's theory and Maxwellian references in the DSMC's conventions
@@ -84,13 +85,13 @@ The sampling loop, the error-target stop rule and the result's common parts are
 :mod:`granshear.drive`'s, shared with the EDMD.
 """
 from .cooling import CoolingResult, run_cooling
-from .shear import analyse_shear, run_shear
+from .shear import analyse_shear, run_ramp, run_shear, run_stress
 from .system import PHI_MAX, STREAMING_MODES, DSMCTrace, System, simulate
 from .theory_refs import (collision_frequency_maxwell, grad_state, grad_temperatures, haff_T,
                           number_density, zeta_theory)
 from .timestep import DtExtrapolation, dt_scan, extrapolate_dt
 
-__all__ = ["run_shear", "analyse_shear", "run_cooling", "CoolingResult", "simulate", "System",
-           "DSMCTrace", "STREAMING_MODES", "PHI_MAX", "haff_T", "zeta_theory",
+__all__ = ["run_shear", "run_stress", "run_ramp", "analyse_shear", "run_cooling", "CoolingResult",
+           "simulate", "System", "DSMCTrace", "STREAMING_MODES", "PHI_MAX", "haff_T", "zeta_theory",
            "collision_frequency_maxwell", "grad_state", "grad_temperatures", "number_density",
            "extrapolate_dt", "dt_scan", "DtExtrapolation"]

@@ -14,7 +14,7 @@ from granshear.restitution import check_positive
 from granshear.stats import (drift_z, integrated_autocorrelation_time, ratio_sem, relaxation_floor,
                              steady_means, steady_start)
 
-from .system import DSMCTrace, build, check_common
+from .system import PHI_MAX, DSMCTrace, build, check_common
 from .theory_refs import (collision_frequency_maxwell, grad_state, number_density,
                           zeta_theory)
 
@@ -265,3 +265,152 @@ def run_shear(e1, e2, gamma_dot, *, n_particles, collisions_per_particle, phi=0.
     run = ShearRun(sysm, law, gamma_dot, phi, seed, T_init, T_grad, init_P, init, flags,
                    extra.get("keep_trace", False))
     return drive.run(run, rel_error)
+
+
+# ============================================================================ controlled runs
+class ControlledRun(ShearRun):
+    """A DSMC :class:`ShearRun` whose shear rate a :mod:`granshear.control` object changes between
+    kernel chunks (the kernel reads the rate at every call); the chunks are cut to the
+    controller's interval (``control.chunk_time``), and the rate of every sample is recorded."""
+
+    def __init__(self, *args, control=None, **kw):
+        super().__init__(*args, **kw)
+        self.control = control
+        self.gd = np.zeros(self.sys.out.shape[1])
+
+    def advance(self):
+        sysm = self.sys
+        if sysm.done:
+            return drive.BUDGET
+        T = sysm.T
+        dt = self.control.chunk_time(T, self.gamma_dot)
+        sysm.chunk = max(1, int(0.5 * sysm.n_particles * sysm.nu_pref * math.sqrt(T) * dt))
+        k0, g = sysm.k, self.gamma_dot
+        sysm.advance()
+        if sysm.k > self.gd.size:
+            self.gd = np.concatenate([self.gd, np.zeros(sysm.out.shape[1] - self.gd.size)])
+        self.gd[k0:sysm.k] = g
+        return drive.BUDGET if sysm.done else None
+
+    @property
+    def time(self) -> float:
+        return float(self.sys.fst[0])
+
+    def samples_since(self, i: int):
+        from .kernels import C_DT, C_PXX, C_PXY, C_PYY, C_PZZ
+        o = self.sys.out[:, i:self.sys.k]
+        T = (o[C_PXX] + o[C_PYY] + o[C_PZZ]) / 3.0
+        return o[C_DT].copy(), -self.sys.n * o[C_PXY], T
+
+    def set_shear_rate(self, gamma_dot: float) -> None:
+        self.gamma_dot = float(gamma_dot)
+        self.sys.gamma_dot = float(gamma_dot)
+
+    def gd_series(self):
+        return self.gd[:self.sys.k].copy()
+
+    def analyse(self, flags: list) -> dict:
+        from granshear.control import gamma_dot_stats
+        tr = self.sys.trace()
+        gd = self.gd_series()
+        a = analyse_shear(tr, gd)
+        gamma_dot_stats(a, gd, tr.T, a["flags"])
+        flags += a["flags"]
+        return a
+
+    def result(self, a: dict):
+        gd = self.gd_series()
+        self.gamma_dot = float(a["gamma_dot"])       # the references at the mean rate
+        g_now = self.sys.gamma_dot
+        res = super().result(a)
+        self.sys.gamma_dot = g_now
+        res.extra["series"] = _decimated_series(self.sys.trace(), gd)
+        res.extra["gamma_dot_init"] = res.extra.pop("gamma_dot", None)
+        return res
+
+
+def _setup(who, e1, e2, gamma_dot, n_particles, collisions_per_particle, phi, T_init, seed,
+           extra):
+    """Checked arguments and a built DSMC System for a controlled run (as :func:`run_shear`)."""
+    dt_factor = extra.get("dt_factor", 0.1)
+    chi = extra.get("chi", 1.0)
+    streaming = extra.get("streaming", "strang")
+    init = extra.get("init", "grad")
+    law, n_particles, cpp, phi, seed, dt_factor, chi, sample_every, _ = check_common(
+        e1, e2, n_particles, collisions_per_particle, phi, seed, dt_factor, chi, streaming,
+        extra.get("sample_every", None))
+    if init not in ("grad", "maxwell"):
+        raise ValueError(f"init must be 'grad' or 'maxwell', got {init!r}")
+    log_every = check_positive("log_every", extra.get("log_every", 10.0))
+    flags: list[str] = []
+    init_P = initial_stress(law, T_init, phi, init, flags)
+    sysm = build(law.e1, law.e2, gamma_dot, n_particles=n_particles, collisions_per_particle=cpp,
+                 phi=phi, T_init=T_init, seed=seed, dt_factor=dt_factor, chi=chi,
+                 streaming=streaming, sample_every=sample_every, init_P=init_P,
+                 log_every=log_every, progress_desc=f"dsmc {who} e=({law.e1:g},{law.e2:g}) "
+                                                    f"N={n_particles}")
+    return law, sysm, init_P, init, flags, chi
+
+
+def run_stress(e1, e2, sigma, *, n_particles, collisions_per_particle, phi=0.01, T_init=None,
+               seed=0, rel_error=None, **extra):
+    """DSMC at an imposed shear stress: the shear rate follows the feedback of
+    :class:`granshear.control.StressController` (updated between kernel chunks cut to its
+    interval) so that −P_xy* holds at ``sigma``.
+
+    Arguments as :func:`run_shear` with ``sigma`` (the target −P_xy*, in (0, 1e6]) in place of
+    gamma_dot; T_init None -> Grad's T at stress sigma; the run starts at gamma_dot_init (None ->
+    Grad's steady rate at T_init, on T_init's branch). Further keywords: tau_nu (the
+    controller's time constant in units of 1/ν, default 2), gamma_dot_init, and run_shear's.
+    Returns a :class:`granshear.control.StressRunResult` (see :func:`granshear.edmd.run_stress`).
+    """
+    from granshear import control
+    from granshear.restitution import StepRestitution
+    drive.check_keywords(extra, _ALLOWED_EXTRA + ("tau_nu", "gamma_dot_init"), "dsmc.run_stress")
+    rel_error = drive.check_rel_error(rel_error)
+    law = StepRestitution(e1, e2)
+    phi_c = drive.check_range("phi", phi, 0.0, PHI_MAX, hi_open=True)
+    T_init, gd0, _ = control.stress_start(law, sigma, phi_c, T_init,
+                                          extra.pop("gamma_dot_init", None))
+    ctrl = control.StressController(sigma, law.e1, law.e2, phi_c,
+                                    tau_nu=extra.pop("tau_nu", 2.0))
+    law, sysm, init_P, init, flags, chi = _setup("stress", e1, e2, gd0, n_particles,
+                                                 collisions_per_particle, phi, T_init, seed, extra)
+    run = ControlledRun(sysm, law, gd0, phi_c, seed, T_init, None, init_P, init, flags,
+                        extra.get("keep_trace", False), control=ctrl)
+    res = drive.run(run, rel_error, ctrl)
+    a = run.analyse([])
+    return control.as_stress_result(res, a, ctrl, run.gd_series(), phi_c, chi)
+
+
+def run_ramp(e1, e2, rate, *, gamma_dot_min, gamma_dot_max, n_particles, kind="log",
+             t_settle=1000.0, step=1e-3, collisions_per_particle=None, phi=0.01, T_init=None,
+             seed=0, **extra):
+    """DSMC under a shear-rate ramp up and back down (arguments and result as
+    :func:`granshear.edmd.run_ramp`; keywords run_shear's and ``window``)."""
+    from granshear import control
+    drive.check_keywords(extra, _ALLOWED_EXTRA + ("window",), "dsmc.run_ramp")
+    window = drive.check_range("window", extra.pop("window", 0.005), 0.0, 1.0)
+    phi_c = drive.check_range("phi", phi, 0.0, PHI_MAX, hi_open=True)
+    from granshear.restitution import StepRestitution
+    law0 = StepRestitution(e1, e2)
+    e1c, e2c = law0.e1, law0.e2
+    proto, T_init, T_jump = control.ramp_start(e1c, e2c, rate, kind, gamma_dot_min,
+                                               gamma_dot_max, phi_c, T_init, t_settle, step)
+    if collisions_per_particle is None:
+        collisions_per_particle = control.ramp_cap(e1c, e2c, proto, phi_c,
+                                                   extra.get("chi", 1.0))
+    gd0 = proto.gamma_dot_at(0.0)
+    law, sysm, init_P, init, flags, chi = _setup("ramp", e1, e2, gd0, n_particles,
+                                                 collisions_per_particle, phi, T_init, seed, extra)
+    run = ControlledRun(sysm, law, gd0, phi_c, seed, T_init, None, init_P, init, flags, False,
+                        control=proto)
+    sampling = drive.sample(run, None, proto)
+    tr = sysm.trace()
+    gd = run.gd_series()
+    if sampling.stop != control.RAMP_COMPLETE:
+        flags.append(f"stopped:{sampling.stop}")
+    return control.make_ramp_result(
+        "dsmc", law.e1, law.e2, proto, sysm.n_particles, seed, tr.t, gd, tr.T, -tr.P[:, 3] / gd,
+        T_jump, phi_c, tr.n_collisions, tr.wall_seconds, flags,
+        dict(T_init=T_init, collisions_per_particle_cap=float(collisions_per_particle)), window)

@@ -4,7 +4,8 @@
 - :mod:`.calendar`  the event calendar: a Paul calendar queue
 - :mod:`.system`    :class:`System`: state, set-up, chunked driver, state access
 - :mod:`.reference` brute-force O(N^2) reference engine for tests
-- :mod:`.shear`     :func:`run_shear`: one steady-shear run -> ShearRunResult, its analysis
+- :mod:`.shear`     :func:`run_shear`: one steady-shear run -> ShearRunResult, its analysis;
+  :func:`run_stress` (imposed stress), :func:`run_ramp` (shear-rate ramp): :mod:`granshear.control`
 The sampling loop, the error-target stop rule and the result's common parts are
 :mod:`granshear.drive`'s, shared with the DSMC (:mod:`granshear.dsmc` has the same layout).
 """
@@ -12,9 +13,9 @@ from .system import InelasticCollapseError, System, box_side, chi_cs, enskog_col
 
 __all__ = ["System", "InelasticCollapseError", "box_side", "chi_cs",
            "enskog_collision_frequency"]
-from .shear import run_shear  # noqa: E402
+from .shear import run_ramp, run_shear, run_stress  # noqa: E402
 
-__all__ += ["run_shear", "simulate"]
+__all__ += ["run_shear", "run_stress", "run_ramp", "simulate"]
 
 
 def simulate(n_particles, n_collisions, *, phi=0.01, gamma_dot=0.0, e1=1.0, e2=1.0, T_init=1.0,

@@ -112,7 +112,8 @@ def grad_temperatures(e1, e2, gamma_dot, phi):
 # ============================================================================ analysis
 def analyse(series: dict, N: int, V: float, gamma_dot: float, flags: list, e1: float = 1.0,
             e2: float = 1.0) -> dict:
-    """Steady-state averages and error bars from the per-sample series.
+    """Steady-state averages and error bars from the per-sample series (``gamma_dot``: the run's
+    shear rate, or an array of the samples' rates in a stress-controlled run or a ramp).
 
     Error bars by the estimators of :mod:`granshear.stats` that the DSMC uses too, with the
     relaxation time of T at this (e1, e2, T) as the floor of the correlation time
@@ -128,9 +129,10 @@ def analyse(series: dict, N: int, V: float, gamma_dot: float, flags: list, e1: f
     P = Pk + Pc
     dT = (Pk[:, 0] - Pk[:, 1]) / n
     pxy = P[:, 3]
-    eta = -pxy / gamma_dot if gamma_dot > 0 else np.zeros_like(pxy)
+    sheared = bool(np.all(np.asarray(gamma_dot) > 0))   # a number, or per sample (control)
+    eta = -pxy / gamma_dot if sheared else np.zeros_like(pxy)
     res = {}
-    names = (("T", T), ("eta", eta), ("dT", dT)) if gamma_dot > 0 else (("T", T),)
+    names = (("T", T), ("eta", eta), ("dT", dT)) if sheared else (("T", T),)
     i0, steady = steady_start(names, flags)
     sl = slice(i0, None)
     el = float(np.sum(series["e_lost"][sl]))
@@ -499,3 +501,170 @@ def run_shear(e1, e2, gamma_dot, *, n_particles, collisions_per_particle, phi=0.
     opt = run_options(extra, N, T_init, phi)
     engine = ShearRun(law, N, cpp, phi, gamma_dot, T_init, T_grad, seed, budget, opt)
     return drive.run(engine, rel_error)
+
+
+# ============================================================================ controlled runs
+def rebuilt_at_rate(sysm: System, gamma_dot: float, cell_size=None) -> System:
+    """A :class:`System` continuing the synced ``sysm`` at the shear rate ``gamma_dot``: the same
+    positions and peculiar velocities (the lab velocities re-expressed with the new rate), the
+    strain carried on, the collision count, clock and the inelastic-collapse watch kept. The
+    event-driven dynamics continues exactly (every prediction is redone with the new rate) at the
+    cost of one cell and calendar build."""
+    L = sysm.L
+    pos = sysm.positions()
+    vel = sysm.velocities()
+    y = pos[:, 1] - L * np.floor(pos[:, 1] / L)
+    vel[:, 0] += (gamma_dot - sysm.gamma_dot) * (y - K.FRAME * L)
+    new = System(sysm.N, phi=sysm.phi, gamma_dot=gamma_dot, e1=sysm.law.e1, e2=sysm.law.e2,
+                 seed=sysm.seed, cell_size=cell_size,
+                 strain=(sysm.strain_periods, float(sysm.fp[K.F_F0])), positions=pos,
+                 velocities=vel)
+    new.ip[K.I_NCOLL] = sysm.ip[K.I_NCOLL]
+    new.t_epoch = sysm.t_epoch
+    new.fp[K.F_TEPOCH] = new.t_epoch
+    new.lastt[:] = sysm.lastt
+    new.rapid[:] = sysm.rapid
+    return new
+
+
+class ControlledRun(ShearRun):
+    """A :class:`ShearRun` whose shear rate a :mod:`granshear.control` object changes between
+    samples (``set_shear_rate`` rebuilds the System, :func:`rebuilt_at_rate`); records the rate
+    of every sample and the time the rebuilds took."""
+
+    def __init__(self, *args, control=None, **kw):
+        super().__init__(*args, **kw)
+        self.control = control
+        self.gd = np.zeros(self.S.shape[0])
+        self.n_rebuilds = 0
+        self.rebuild_seconds = 0.0
+
+    def _grow(self) -> None:
+        super()._grow()
+        self.gd = np.concatenate([self.gd, np.zeros_like(self.gd)])
+
+    def advance(self):
+        ns = self.n_samples
+        g = self.gamma_dot
+        stop = super().advance()
+        if self.n_samples > ns:
+            self.gd[ns] = g
+        return stop
+
+    @property
+    def time(self) -> float:
+        return float(self.sys.time)
+
+    def samples_since(self, i: int):
+        se = sample_series(self.S[i:self.n_samples], self.n_particles, self.V)
+        return se["dt"], -(se["Pk"][:, 3] + se["Pc"][:, 3]), se["T"]
+
+    def set_shear_rate(self, gamma_dot: float) -> None:
+        t0 = time.perf_counter()
+        self.sys = rebuilt_at_rate(self.sys, float(gamma_dot), self.opt["cell_size"])
+        self.rebuild_seconds += time.perf_counter() - t0
+        self.n_rebuilds += 1
+        self.gamma_dot = float(gamma_dot)
+
+    def series(self) -> dict:
+        se = super().series()
+        se["gamma_dot"] = self.gd[:self.n_samples].copy()
+        return se
+
+    def analyse(self, flags: list) -> dict:
+        se = self.series()
+        an = analyse(se, self.n_particles, self.V, se["gamma_dot"], flags, e1=self.law.e1,
+                     e2=self.law.e2)
+        from granshear.control import gamma_dot_stats
+        gamma_dot_stats(an, se["gamma_dot"], se["T"], flags)
+        return an
+
+    def result(self, an):
+        if an is not None:
+            self.gamma_dot = float(an["gamma_dot"])   # the references at the mean rate
+        res = super().result(an)
+        res.extra.update(n_rebuilds=self.n_rebuilds, rebuild_seconds=self.rebuild_seconds,
+                         rebuild_fraction=self.rebuild_seconds / max(res.wall_seconds, 1e-12))
+        return res
+
+
+_STRESS_EXTRA = ("tau_nu", "gamma_dot_init")
+
+
+def run_stress(e1, e2, sigma, *, n_particles, collisions_per_particle, phi=0.01, T_init=None,
+               seed=0, rel_error=None, **extra):
+    """EDMD at an imposed shear stress: the Lees–Edwards rate follows the feedback of
+    :class:`granshear.control.StressController` so that −P_xy* holds at ``sigma``.
+
+    Arguments as :func:`run_shear` with ``sigma`` (the target −P_xy*, in (0, 1e6]) in place of
+    gamma_dot; T_init None -> Grad's T at stress sigma; the run starts at gamma_dot_init (None ->
+    Grad's steady rate at T_init, i.e. on T_init's branch). Further keywords: tau_nu (the
+    controller's time constant in units of 1/ν, default 2), gamma_dot_init, and run_shear's.
+    Returns a :class:`granshear.control.StressRunResult`: ``gamma_dot`` and ``gamma_dot_err``
+    the steady mean and error of the controlled rate, ``eta`` the mean of −P_xy/γ̇ per sample,
+    extra["grad_at_sigma"] Grad's state at this stress with measured/theory ratios.
+    """
+    from granshear import control
+    drive.check_keywords(extra, _ALLOWED_EXTRA + _STRESS_EXTRA, "edmd.run_stress")
+    rel_error = drive.check_rel_error(rel_error)
+    law = StepRestitution(e1, e2)
+    phi = drive.check_range("phi", phi, 0.0, 0.3)
+    T_init, gd0, _ = control.stress_start(law, sigma, phi, T_init, extra.pop("gamma_dot_init",
+                                                                          None))
+    ctrl = control.StressController(sigma, law.e1, law.e2, phi, tau_nu=extra.pop("tau_nu", 2.0))
+    law, N, cpp, phi, gd0, T_init, seed, budget = check_args(
+        e1, e2, gd0, n_particles, collisions_per_particle, phi, T_init, seed)
+    extra.setdefault("progress_desc", f"edmd stress e=({law.e1:g},{law.e2:g}) sigma={sigma:g} "
+                                      f"N={N}")
+    opt = run_options(extra, N, T_init, phi)
+    engine = ControlledRun(law, N, cpp, phi, gd0, T_init, None, seed, budget, opt, control=ctrl)
+    res = drive.run(engine, rel_error, ctrl)
+    an = engine.analyse([]) if engine.n_samples >= engine.min_samples else None
+    return control.as_stress_result(res, an, ctrl, engine.gd[:engine.n_samples], phi,
+                                    chi_cs(phi))
+
+
+_RAMP_EXTRA = ("window",)
+
+
+def run_ramp(e1, e2, rate, *, gamma_dot_min, gamma_dot_max, n_particles, kind="log",
+             t_settle=1000.0, step=1e-3, collisions_per_particle=None, phi=0.01, T_init=None,
+             seed=0, **extra):
+    """EDMD under a shear-rate ramp up and back down (:class:`granshear.control.RampProtocol`:
+    ``t_settle`` at gamma_dot_min, then up to gamma_dot_max and back at d ln γ̇/dt = ``rate``
+    (``kind="log"``) or dγ̇/dt (``"linear"``), the rate reset every ``step`` in ln γ̇).
+
+    T_init None -> Grad's lower-branch T at gamma_dot_min. ``collisions_per_particle``: the cap
+    (None: 1.5x the collisions of the ramp on Grad's hottest state in the range; a run that hits
+    it is flagged ramp_incomplete). Keywords: run_shear's (sample_dt, n_bins, ...) and
+    ``window`` (ln γ̇ width of the loop's blocks, 0.005). Returns a
+    :class:`granshear.control.RampResult` (loop per sample and block-averaged, jump shear rates,
+    the theory's ramp at the same rate).
+    """
+    from granshear import control
+    drive.check_keywords(extra, _ALLOWED_EXTRA + _RAMP_EXTRA, "edmd.run_ramp")
+    window = drive.check_range("window", extra.pop("window", 0.005), 0.0, 1.0)
+    law = StepRestitution(e1, e2)
+    phi = drive.check_range("phi", phi, 0.0, 0.3)
+    proto, T_init, T_jump = control.ramp_start(law.e1, law.e2, rate, kind, gamma_dot_min,
+                                               gamma_dot_max, phi, T_init, t_settle, step)
+    if collisions_per_particle is None:
+        collisions_per_particle = control.ramp_cap(law.e1, law.e2, proto, phi, chi_cs(phi))
+    law, N, cpp, phi, gd0, T_init, seed, budget = check_args(
+        e1, e2, proto.gamma_dot_at(0.0), n_particles, collisions_per_particle, phi, T_init, seed)
+    extra.setdefault("progress_desc", f"edmd ramp e=({law.e1:g},{law.e2:g}) rate={rate:g} N={N}")
+    opt = run_options(extra, N, T_init, phi)
+    engine = ControlledRun(law, N, cpp, phi, gd0, T_init, None, seed, budget, opt, control=proto)
+    sampling = drive.sample(engine, None, proto)
+    se = engine.series()
+    t = np.cumsum(se["dt"])
+    Pxy = se["Pk"][:, 3] + se["Pc"][:, 3]
+    flags = list(engine.flags)
+    if sampling.stop != control.RAMP_COMPLETE:
+        flags.append(f"stopped:{sampling.stop}")
+    return control.make_ramp_result(
+        "edmd", law.e1, law.e2, proto, N, seed, t, se["gamma_dot"], se["T"],
+        -Pxy / se["gamma_dot"], T_jump, phi, engine.n_collisions, engine.wall_seconds, flags,
+        dict(n_rebuilds=engine.n_rebuilds, rebuild_seconds=engine.rebuild_seconds,
+             T_init=T_init, collisions_per_particle_cap=cpp, sample_dt=engine.sample_dt,
+             box_L=engine.sys.L), window)

@@ -11,8 +11,12 @@ T* of samples i, i+1, ...), ``set_shear_rate(gamma_dot)``.
 The stress controller
 ---------------------
 Measured: the shear stress σ_m = −P_xy* (kinetic + collisional; EDMD: exact time averages over
-each sample) averaged over the samples since the last update, at least ``interval`` = τ_c/8 of
-simulated time. Acted on: the Lees–Edwards shear rate, through its logarithm x = ln γ̇,
+each sample) averaged over the samples since the last update, at least τ_c/8 of simulated time
+(``interval_fraction``) and at least the engine's ``min_control_dt(T)`` if it has one (the EDMD's
+rate change rebuilds its cells and calendar, ~0.2-0.3 collisions per particle of work: it asks
+for ``control_every`` = 1 collision per particle (N collisions) between updates, 2/ω ≈ 1.6/ν,
+so the discrete integral gain per update is ~0.8; the rebuilds' cost is measured in
+benchmarks/bench_stress.py). Acted on: the Lees–Edwards shear rate, through its logarithm x = ln γ̇,
 
     x ← x − (Δt / τ_c) (σ_m − σ)/σ ,      |Δx| ≤ ``max_step`` per update,
 
@@ -157,7 +161,10 @@ class StressController:
         if self.acc_t <= 0.0:
             return None
         Tm = self.acc_T / self.acc_t
-        if self.acc_t < self.interval(Tm) * (1.0 - 1e-9):
+        wait = self.interval(Tm)
+        if hasattr(engine, "min_control_dt"):       # an engine whose rate change costs
+            wait = max(wait, engine.min_control_dt(Tm))
+        if self.acc_t < wait * (1.0 - 1e-9):
             return None
         sm = self.acc_s / self.acc_t
         dx = -(self.acc_t / self.tau_c(Tm)) * (sm - self.sigma) / self.sigma
@@ -234,7 +241,8 @@ class RampProtocol:
 class RampResult:
     """A simulated up-and-down ramp: the loop per sample and the jump shear rates.
 
-    ``t, gamma_dot, T, eta, sweep``: per sample (γ̇ the sample's, η = −P_xy/γ̇ of the sample);
+    ``t, gamma_dot, T, eta, sweep``: per sample (t its end, γ̇ the sample's, η = −P_xy/γ̇ of the
+    sample, the sweep its rate was set in);
     ``loop``: the same block-averaged over windows of ``window`` in ln γ̇ (the noise-reduced loop
     the jumps are read from); ``gamma_dot_jump_up/down``: where the block-averaged T first
     crosses ``T_jump`` (the theory's: √(T_fold,max T_fold,min)) upward on the up sweep, downward on
@@ -440,12 +448,13 @@ def ramp_cap(e1, e2, proto: RampProtocol, phi, chi=1.0, margin=1.5) -> float:
     return margin * proto.t_end * float(theory.collision_frequency(T_hot, phi, chi))
 
 
-def make_ramp_result(engine, e1, e2, proto: RampProtocol, n_particles, seed, t, gd, T, eta,
+def make_ramp_result(engine, e1, e2, proto: RampProtocol, n_particles, seed, t, dt, gd, T, eta,
                      T_jump, phi, n_collisions, wall_seconds, flags, extra, window=0.005):
-    """A :class:`RampResult` from the per-sample series (``t`` at the sample ends); the loop
+    """A :class:`RampResult` from the per-sample series (``t`` at the sample ends, ``dt`` their
+    durations); a sample's sweep is the protocol's at its start (when its rate was set); the loop
     without the settling part."""
-    t, gd, T, eta = (np.asarray(a, dtype=float) for a in (t, gd, T, eta))
-    sweep = proto.sweep_at(t)
+    t, dt, gd, T, eta = (np.asarray(a, dtype=float) for a in (t, dt, gd, T, eta))
+    sweep = proto.sweep_at(t - dt)
     on = sweep != "settle"
     loop = block_loop(t[on], gd[on], T[on], eta[on], sweep[on], window)
     up, down = ramp_jumps(loop, T_jump) if len(loop["T"]) > 1 else (math.nan, math.nan)

@@ -411,6 +411,7 @@ def run_ramp(e1, e2, rate, *, gamma_dot_min, gamma_dot_max, n_particles, kind="l
     if sampling.stop != control.RAMP_COMPLETE:
         flags.append(f"stopped:{sampling.stop}")
     return control.make_ramp_result(
-        "dsmc", law.e1, law.e2, proto, sysm.n_particles, seed, tr.t, gd, tr.T, -tr.P[:, 3] / gd,
+        "dsmc", law.e1, law.e2, proto, sysm.n_particles, seed, tr.t, tr.dt, gd, tr.T,
+        -tr.P[:, 3] / gd,
         T_jump, phi_c, tr.n_collisions, tr.wall_seconds, flags,
         dict(T_init=T_init, collisions_per_particle_cap=float(collisions_per_particle)), window)

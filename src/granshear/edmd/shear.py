@@ -559,6 +559,13 @@ class ControlledRun(ShearRun):
         se = sample_series(self.S[i:self.n_samples], self.n_particles, self.V)
         return se["dt"], -(se["Pk"][:, 3] + se["Pc"][:, 3]), se["T"]
 
+    def min_control_dt(self, T: float) -> float:
+        """The shortest time between two rate changes: ``control_every`` collisions per particle
+        (each change rebuilds the cells and the calendar, ~0.2-0.3 collisions per particle)."""
+        # N * control_every collisions take 2 control_every / omega (two particles each)
+        return 2.0 * self.opt.get("control_every", 1.0) / enskog_collision_frequency(
+            max(T, 1e-300), self.phi)
+
     def set_shear_rate(self, gamma_dot: float) -> None:
         t0 = time.perf_counter()
         self.sys = rebuilt_at_rate(self.sys, float(gamma_dot), self.opt["cell_size"])
@@ -588,7 +595,7 @@ class ControlledRun(ShearRun):
         return res
 
 
-_STRESS_EXTRA = ("tau_nu", "gamma_dot_init")
+_STRESS_EXTRA = ("tau_nu", "gamma_dot_init", "control_every")
 
 
 def run_stress(e1, e2, sigma, *, n_particles, collisions_per_particle, phi=0.01, T_init=None,
@@ -599,7 +606,9 @@ def run_stress(e1, e2, sigma, *, n_particles, collisions_per_particle, phi=0.01,
     Arguments as :func:`run_shear` with ``sigma`` (the target −P_xy*, in (0, 1e6]) in place of
     gamma_dot; T_init None -> Grad's T at stress sigma; the run starts at gamma_dot_init (None ->
     Grad's steady rate at T_init, i.e. on T_init's branch). Further keywords: tau_nu (the
-    controller's time constant in units of 1/ν, default 2), gamma_dot_init, and run_shear's.
+    controller's time constant in units of 1/ν, default 2), gamma_dot_init, control_every (the
+    fewest collisions per particle between two rate changes, default 1: each change rebuilds the
+    System, :func:`rebuilt_at_rate`), and run_shear's.
     Returns a :class:`granshear.control.StressRunResult`: ``gamma_dot`` and ``gamma_dot_err``
     the steady mean and error of the controlled rate, ``eta`` the mean of −P_xy/γ̇ per sample,
     extra["grad_at_sigma"] Grad's state at this stress with measured/theory ratios.
@@ -616,7 +625,10 @@ def run_stress(e1, e2, sigma, *, n_particles, collisions_per_particle, phi=0.01,
         e1, e2, gd0, n_particles, collisions_per_particle, phi, T_init, seed)
     extra.setdefault("progress_desc", f"edmd stress e=({law.e1:g},{law.e2:g}) sigma={sigma:g} "
                                       f"N={N}")
+    control_every = drive.check_range("control_every", extra.pop("control_every", 1.0), 0.0,
+                                      1e6)
     opt = run_options(extra, N, T_init, phi)
+    opt["control_every"] = control_every
     engine = ControlledRun(law, N, cpp, phi, gd0, T_init, None, seed, budget, opt, control=ctrl)
     res = drive.run(engine, rel_error, ctrl)
     an = engine.analyse([]) if engine.n_samples >= engine.min_samples else None
@@ -663,7 +675,7 @@ def run_ramp(e1, e2, rate, *, gamma_dot_min, gamma_dot_max, n_particles, kind="l
     if sampling.stop != control.RAMP_COMPLETE:
         flags.append(f"stopped:{sampling.stop}")
     return control.make_ramp_result(
-        "edmd", law.e1, law.e2, proto, N, seed, t, se["gamma_dot"], se["T"],
+        "edmd", law.e1, law.e2, proto, N, seed, t, se["dt"], se["gamma_dot"], se["T"],
         -Pxy / se["gamma_dot"], T_jump, phi, engine.n_collisions, engine.wall_seconds, flags,
         dict(n_rebuilds=engine.n_rebuilds, rebuild_seconds=engine.rebuild_seconds,
              T_init=T_init, collisions_per_particle_cap=cpp, sample_dt=engine.sample_dt,

@@ -43,12 +43,14 @@ include: "workflow/rules/theory.smk"
 include: "workflow/rules/md.smk"
 include: "workflow/rules/figures.smk"
 include: "workflow/rules/scurve.smk"
+include: "workflow/rules/overlays.smk"
 
 
 # Cheap joins and plots run in the main Snakemake process, not as cluster jobs.
 localrules:
     all,
     join_md,
+    join_stress,
     fig1,
     fig2,
     fig3,

@@ -194,13 +194,12 @@ def sec_unbiased(q):
 
 
 def sec_homogeneity(q):
-    sizes = ((500, 400), (2000, 200)) if q else ((1000, 3000), (4000, 1200), (16000, 500))
+    sizes = ((500, 400), (2000, 200)) if q else ((1000, 2000), (4000, 800), (16000, 300))
     sig = sigma_at(T_MID[0])
-    T0 = float(roots(GD_START)[0])
     out = []
-    for N, cpp in sizes:
+    for N, cpp in sizes:       # started on Grad's state at sigma (the shortest transient)
         r = edmd.run_stress(E1, E2, sig, n_particles=N, collisions_per_particle=cpp, phi=PHI,
-                            T_init=T0, gamma_dot_init=GD_START, seed=7)
+                            seed=7)
         d = summary(r, True)
         out.append(d)
         p = d["profiles"]
@@ -241,8 +240,10 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--only", default=",".join(SECTIONS))
+    ap.add_argument("--tag", default="", help="suffix of the output file (parallel sections)")
     a = ap.parse_args(argv)
-    out_path = Path(__file__).parent / "out" / f"stress{'_quick' if a.quick else ''}.json"
+    out_path = (Path(__file__).parent / "out" /
+                f"stress{'_quick' if a.quick else ''}{'_' + a.tag if a.tag else ''}.json")
     data = read_json(out_path) if out_path.exists() else {}
     for name in a.only.split(","):
         t = time.time()

@@ -59,6 +59,8 @@ md:
     sets:
       - {e1: 0.80, e2: 0.99, branches: [lower, upper], gamma_dot: [0.0143]}
       - {e1: 0.80, e2: 0.99, branches: [unique], gamma_dot: [0.005]}
+    stress: [0.001236]          # one stress-controlled run, on the middle branch
+    stress_collisions_per_particle: 20
   compare:
     engines:
       edmd: {n_particles: 108, collisions_per_particle: 20}

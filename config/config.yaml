@@ -90,6 +90,12 @@ md:
         e2: 0.99
         branches: [unique]
         gamma_dot: [0.004, 0.008, 0.03, 0.06]
+    # stress-controlled runs (diamonds): the shear rate follows a feedback holding -P_xy* at each
+    # sigma*, started on Grad's state there; one on the lower branch (Grad T* = 0.10), two on the
+    # middle one (T* = 0.25, 0.35), one on the upper (T* = 0.70). T relaxes ~10x faster under
+    # stress control than under rate control near the folds, hence the shorter runs
+    stress: [0.000742, 0.001236, 0.001432, 0.002024]
+    stress_collisions_per_particle: 2500
   compare:                # supplementary figure: every point run by every engine listed here
     engines:
       edmd: {n_particles: 2000, collisions_per_particle: 4000}

@@ -132,6 +132,30 @@ $defs:
         minimum: 100
         default: 1000
         description: "an integer >= 100: memory request of one run in MB"
+      stress:
+        description: >-
+          Fig. 2 only: the imposed shear stresses sigma* = -P_xy* d^3/(m v_c^2) of stress-controlled
+          runs (granshear.<engine>.run_stress, one per value and seed, started on Grad's state at
+          that stress): a list of numbers > 0 (empty: none), or a grid {start, stop, num,
+          spacing: linear|log} of numbers > 0
+        anyOf:
+          - type: array
+            items: {$ref: "#/$defs/positive"}
+          - type: object
+            additionalProperties: false
+            required: [start, stop, num]
+            properties:
+              start: {$ref: "#/$defs/positive"}
+              stop: {$ref: "#/$defs/positive"}
+              num: {type: integer, minimum: 1, description: "an integer >= 1"}
+              spacing: {enum: [linear, log], default: linear, description: "'linear' or 'log'"}
+      stress_collisions_per_particle:
+        type: [number, "null"]
+        exclusiveMinimum: 0
+        default: null
+        description: >-
+          a number > 0, or null (then collisions_per_particle): the collisions per particle of
+          each stress-controlled run (T relaxes ~10x faster under stress control near the folds)
       sets:
         type: array
         description: "a list of simulated sets (may be empty: no simulation symbols)"

@@ -232,3 +232,48 @@ def test_dsmc_stress_control_is_unbiased_on_the_lower_branch():
     err = math.hypot(b.gamma_dot_err, gd * abs(k) * a.P_xy_err / abs(a.P_xy))
     assert abs(b.gamma_dot - gd) < 4 * err
     assert abs(b.T - a.T) < 4 * math.hypot(a.T_err, b.T_err) + a.T * a.P_xy_err / abs(a.P_xy)
+
+
+# ---------------------------------------------------------------------------- workflow config
+def _config():
+    import copy
+    from pathlib import Path
+
+    import yaml
+    root = Path(__file__).resolve().parents[1]
+    with open(root / "config" / "config.yaml") as fh:
+        return copy.deepcopy(yaml.safe_load(fh)), root / "config" / "schema.yaml"
+
+
+def test_md_fig2_stress_config():
+    from granshear import config as gcfg
+    cfg, schema = _config()
+    assert gcfg.config_errors(cfg, schema) == []
+    jobs = gcfg.stress_jobs(cfg)
+    assert [j["sigma"] for j in jobs] == [gcfg.fmt(s) for s in sorted(cfg["md"]["fig2"]["stress"])]
+    assert all(j["e1"] == "0.8" and j["e2"] == "0.99" and j["engine"] == "edmd" for j in jobs)
+    # the default stresses lie on all three of Grad's branches
+    folds = sorted(f.T for f in __import__("granshear.sshape").sshape.fold_points(0.8, 0.99))
+    Ts = [float(control.stress_state(0.8, 0.99, float(j["sigma"])).T) for j in jobs]
+    assert min(Ts) < folds[0] and max(Ts) > folds[1] and any(folds[0] < T < folds[1] for T in Ts)
+    assert gcfg.stress_settings(cfg)["collisions_per_particle"] == \
+        cfg["md"]["fig2"]["stress_collisions_per_particle"]
+    cfg["md"]["fig2"]["stress"] = {"start": 1e-3, "stop": 2e-3, "num": 3}
+    assert gcfg.config_errors(cfg, schema) == [] and len(gcfg.stress_jobs(cfg)) == 3
+    for empty in ([], None):
+        cfg["md"]["fig2"]["stress"] = empty
+        if empty is None:
+            del cfg["md"]["fig2"]["stress"]
+        assert gcfg.stress_jobs(cfg) == []
+    cfg["md"]["fig2"]["stress"] = [1e-3, -1e-3]
+    msg = "\n".join(gcfg.config_errors(cfg, schema))
+    assert "md.fig2.stress" in msg and "> 0" in msg
+    cfg["md"]["fig2"]["stress"] = [1e-3]
+    cfg["md"]["fig2"]["stress_collisions_per_particle"] = 0
+    assert "md.fig2.stress_collisions_per_particle" in "\n".join(gcfg.config_errors(cfg, schema))
+    cfg, schema = _config()
+    cfg["md"]["fig1"]["stress"] = [1e-3]
+    assert "md.fig1.stress" in "\n".join(gcfg.config_errors(cfg, schema))
+    cfg, _ = _config()
+    cfg["simulate"] = False
+    assert gcfg.stress_jobs(cfg) == []

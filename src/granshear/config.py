@@ -104,6 +104,12 @@ def semantic_errors(config: dict) -> list[str]:
         if not th["T_min"] < th["T_max"]:
             out.append(f"config key 'theory': T_min ({th['T_min']}) must be < T_max ({th['T_max']})")
     out.extend(_scurve_errors(config, config.get("phi", 0.01)))
+    for fig in ("fig1",):
+        md = ((config.get("md") or {}).get(fig)) or {}
+        for k in ("stress", "stress_collisions_per_particle"):
+            if isinstance(md, dict) and md.get(k) not in (None, []):
+                out.append(f"config key 'md.{fig}.{k}': stress-controlled runs are drawn in Fig. 2 "
+                           f"only (md.fig2.{k})")
     return out
 
 
@@ -239,6 +245,31 @@ def md_jobs(config: dict, fig: str) -> list[dict]:
                             seen.add(k)
                             jobs.append(job)
     return jobs
+
+
+def stress_jobs(config: dict) -> list[dict]:
+    """One dict per stress-controlled run overlaid on Fig. 2 (``md.fig2.stress``: a list or grid
+    of sigma* = -P_xy*): engine, e1, e2 (Fig. 2's law), sigma, seed (strings). Empty when the key
+    is absent or empty, or ``simulate`` is false."""
+    if not config.get("simulate", True):
+        return []
+    md = (config.get("md") or {}).get("fig2") or {}
+    spec = md.get("stress")
+    if spec is None or (isinstance(spec, list) and not spec):
+        return []
+    e1, e2 = fmt(config["fig2"]["e1"]), fmt(config["fig2"]["e2"])
+    return [dict(engine=md.get("engine", "edmd"), e1=e1, e2=e2, sigma=fmt(sig),
+                 seed=str(int(seed)))
+            for sig in grid(spec) for seed in md.get("seeds", [0])]
+
+
+def stress_settings(config: dict) -> dict:
+    """Run settings of the stress-controlled runs: Fig. 2's, with ``stress_collisions_per_particle``
+    (when given) in place of ``collisions_per_particle``."""
+    md = dict(config["md"]["fig2"])
+    if md.get("stress_collisions_per_particle") is not None:
+        md["collisions_per_particle"] = md["stress_collisions_per_particle"]
+    return md
 
 
 def md_engines(config: dict) -> list[str]:

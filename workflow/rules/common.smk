@@ -2,13 +2,15 @@
 import importlib.util
 from pathlib import Path
 
-from granshear.config import curve_sets, fmt, grid, md_enabled, md_engines, md_jobs, md_settings
+from granshear.config import (curve_sets, fmt, grid, md_enabled, md_engines, md_jobs, md_settings,
+                              stress_jobs, stress_settings)
 
 
 wildcard_constraints:
     e1=r"[0-9.e+-]+",
     e2=r"[0-9.e+-]+",
     gamma_dot=r"[0-9.e+-]+",
+    sigma=r"[0-9.e+-]+",
     branch=r"lower|upper|unique",
     engine=r"edmd|dsmc",
     seed=r"[0-9]+",
@@ -67,6 +69,18 @@ def md_cfg(wildcards):
 def md_input(fig):
     """The joined simulation table of a figure, if the config lists simulation points for it."""
     return [md_table_path(fig)] if md_enabled(config, fig) else []
+
+
+def stress_result_path(job):
+    return "results/md/fig2_stress/{engine}/e1_{e1}_e2_{e2}/sigma_{sigma}_s{seed}.json".format(**job)
+
+
+STRESS_TABLE = "results/tables/md_fig2_stress.csv"
+
+
+def stress_input():
+    """Fig. 2's stress-controlled table, if the config lists stresses (md.fig2.stress)."""
+    return [STRESS_TABLE] if stress_jobs(config) else []
 
 
 FIG_RESOURCES = dict(mem_mb=1000, runtime=5)

@@ -28,6 +28,7 @@ rule fig2:
         curve=[flow_curve_path(e1, e2) for e1, e2 in curve_sets(config, "fig2")],
         folds=[folds_path(e1, e2) for e1, e2 in curve_sets(config, "fig2")],
         md=md_input("fig2"),
+        stress=stress_input(),
     output:
         pdf="results/figures/fig2.pdf",
         png=report("results/figures/fig2.png", caption="../report/fig2.rst", category="Figures"),

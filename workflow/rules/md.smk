@@ -68,3 +68,40 @@ rule join_md:
         runtime=5,
     script:
         "../scripts/join_md.py"
+
+
+rule run_stress_md:
+    """One stress-controlled simulation (md.fig2.stress): the shear rate follows a feedback that
+    holds -P_xy* at sigma*, from Grad's state at that stress (granshear.control)."""
+    input:
+        warm=ancient("results/md/warmup/{engine}.done"),
+    output:
+        "results/md/fig2_stress/{engine}/e1_{e1}_e2_{e2}/sigma_{sigma}_s{seed}.json",
+    params:
+        phi=PHI,
+        n_particles=lambda wc: stress_settings(config)["n_particles"],
+        collisions_per_particle=lambda wc: stress_settings(config)["collisions_per_particle"],
+    log:
+        "results/logs/md/fig2_stress/{engine}/e1_{e1}_e2_{e2}/sigma_{sigma}_s{seed}.log",
+    threads: 1
+    resources:
+        mem_mb=lambda wc: stress_settings(config)["mem_mb"],
+        runtime=lambda wc, attempt: stress_settings(config)["runtime_min"] * attempt,
+    script:
+        "../scripts/run_stress.py"
+
+
+rule join_stress:
+    """Fig. 2's stress-controlled runs in one table (one row per run)."""
+    input:
+        lambda wc: [stress_result_path(job) for job in stress_jobs(config)],
+    output:
+        STRESS_TABLE,
+    log:
+        "results/logs/md/join_fig2_stress.log",
+    threads: 1
+    resources:
+        mem_mb=500,
+        runtime=5,
+    script:
+        "../scripts/join_stress.py"

@@ -1,6 +1,8 @@
 """Fig. 2: the S-shaped eta*(gamma_dot*): stable branches solid, unstable dotted, folds marked,
-Bagnold asymptotes dashed, simulations started on the lower and upper branches. Panel (b) zooms
-into the bistable window on linear axes."""
+Bagnold asymptotes dashed, simulations started on the lower and upper branches, and (when
+md.fig2.stress lists stresses) stress-controlled simulations as diamonds, coloured by Grad's
+branch of the imposed stress, with error bars on both gamma_dot* and eta*. Panel (b) zooms into
+the bistable window on linear axes."""
 import matplotlib.pyplot as plt
 import pandas as pd
 
@@ -14,6 +16,30 @@ folds = pd.read_csv(snakemake.input.folds[0])
 md = gp.read_tables(snakemake.input.md)
 e1, e2 = float(c["e1"].iloc[0]), float(c["e2"].iloc[0])
 md = gp.select(md, e1, e2)
+stress = gp.select(gp.read_tables(snakemake.input.get("stress", [])), e1, e2)
+STRESS_COLORS = {"lower": gp.BRANCH_COLORS["lower"], "middle": "#9467bd",
+                 "upper": gp.BRANCH_COLORS["upper"], "unique": gp.BRANCH_COLORS["unique"]}
+
+
+def plot_stress(ax):
+    """Stress-controlled runs: one diamond per run, filled when steady and homogeneous."""
+    for b in ("lower", "middle", "upper", "unique"):
+        g = stress[stress["branch"] == b]
+        if g.empty:
+            continue
+        engine = gp.ENGINE_NAMES.get(str(g["engine"].iloc[0]), str(g["engine"].iloc[0]))
+        ok = (g["steady"].astype(bool) & g["homogeneous"].fillna(True).astype(bool)).to_numpy()
+        col = STRESS_COLORS[b]
+        for mask, face, lab in ((ok, col, f"{engine}, stress-controlled ({b} branch)"),
+                                (~ok, "none", f"{engine}, stress-controlled ({b}; not steady "
+                                              f"or not homogeneous)")):
+            if mask.any():
+                ax.errorbar(g["gamma_dot_star"].to_numpy(float)[mask],
+                            g["eta_star"].to_numpy(float)[mask],
+                            xerr=g["gamma_dot_err"].fillna(0).to_numpy(float)[mask],
+                            yerr=g["eta_star_err"].fillna(0).to_numpy(float)[mask], fmt="D",
+                            color=col, mfc=face, mec=col, ms=5, lw=0.8, zorder=7, label=lab)
+
 
 fig, axes = plt.subplots(1, 2, figsize=(7.0, 4.2), layout="constrained")
 
@@ -35,6 +61,8 @@ def draw(ax, log_axes):
                    zorder=0, label="bistable window (theory)")
     if not md.empty:
         gp.plot_md(ax, md, "eta_star")
+    if not stress.empty:
+        plot_stress(ax)
     if log_axes:
         ax.set_xscale("log")
         ax.set_yscale("log")
@@ -54,8 +82,10 @@ if len(folds) == 2:
     g_lo, g_hi = folds["gamma_dot_star"].min(), folds["gamma_dot_star"].max()
     span = max(g_hi - g_lo, 1e-12)
     x0, x1 = g_lo - 3 * span, g_hi + 3 * span
-    if not md.empty:  # show every simulated point near the window
-        near = md[(md["gamma_dot_star"] > g_lo / 1.6) & (md["gamma_dot_star"] < g_hi * 1.6)]
+    sims = [d for d in (md, stress) if not d.empty]
+    if sims:  # show every simulated point near the window
+        pts = pd.concat([d[["gamma_dot_star"]] for d in sims])
+        near = pts[(pts["gamma_dot_star"] > g_lo / 1.6) & (pts["gamma_dot_star"] < g_hi * 1.6)]
         if not near.empty:
             x0 = min(x0, near["gamma_dot_star"].min() - 0.5 * span)
             x1 = max(x1, near["gamma_dot_star"].max() + 0.5 * span)
@@ -66,7 +96,8 @@ if len(folds) == 2:
     ax.set_title("(b) the bistable window (linear axes)")
 else:
     ax.set_title("(b) no S-shape for this law")
-log.info("(e1, e2)=(%g, %g): %d folds, %d simulation runs", e1, e2, len(folds), len(md))
+log.info("(e1, e2)=(%g, %g): %d folds, %d simulation runs, %d stress-controlled", e1, e2,
+         len(folds), len(md), len(stress))
 
 handles, labels = axes[0].get_legend_handles_labels()
 fig.legend(handles, labels, loc="outside lower center", ncol=3)

@@ -19,7 +19,7 @@ Sections (each written to benchmarks/out/stress[_quick].json as soon as it is do
   run's sigma_0 = -P_xy: gamma_dot, T, eta compared, z = difference / combined error, where the
   combined error includes sigma_0's own error carried along Grad's local slopes.
 * ``homogeneity``: the density and peculiar-velocity profiles along y of EDMD stress runs on the
-  middle branch for N = 1000, 4000, 16000 (box sides 21.6, 34.3, 54.4 d).
+  middle branch for N = 1000, 4000, 16000 (box sides 37.4, 59.4, 94.3 d).
 * ``ramps``: run_ramp (log ramp 0.012 <-> 0.0165) with both engines against dynamics.ramp.
 """
 from __future__ import annotations
@@ -215,7 +215,7 @@ def sec_ramps(q):
     rates = (3e-5,) if q else (3e-5, 1e-5)
     out = []
     for rate in rates:
-        for eng, mod, N in (("edmd", edmd, 500 if q else 1000), ("dsmc", dsmc, 2000 if q else 10000)):
+        for eng, mod, N in (("edmd", edmd, 500), ("dsmc", dsmc, 2000 if q else 4000)):
             r = mod.run_ramp(E1, E2, rate, gamma_dot_min=0.012, gamma_dot_max=0.0165,
                              n_particles=N, phi=PHI, seed=11)
             th = r.theory

@@ -186,14 +186,20 @@ class Sampling:
     target: ErrorTarget | None = None
 
 
-def sample(engine, target: ErrorTarget | None = None, checkpoint=None) -> Sampling:
+def sample(engine, target: ErrorTarget | None = None, control=None,
+           checkpoint=None) -> Sampling:
     """Advance ``engine`` sample by sample until it stops itself or ``target`` is met; finish it.
 
-    ``checkpoint`` (a :class:`granshear.checkpoint.Checkpoint` or None): restores the loop from
-    its file first, if there is one, and saves it between samples at its interval.
+    ``control`` (:mod:`granshear.control`: a stress controller, a shear-rate ramp) is consulted
+    after every advance, ``control.update(engine)``; a string it returns ends the run (the
+    sampling's ``stop``, not a flag). ``checkpoint`` (a :class:`granshear.checkpoint.Checkpoint`
+    or None): restores the loop from its file first, if there is one, and saves it between
+    samples at its interval.
     """
     # the loop's objects a checkpoint saves and restores (each has state() and restore())
     parts = {"engine": engine, "target": target}
+    if control is not None:
+        parts["control"] = control
     if checkpoint is not None:
         checkpoint.resume(parts)
     while True:
@@ -202,6 +208,10 @@ def sample(engine, target: ErrorTarget | None = None, checkpoint=None) -> Sampli
             if stop != BUDGET:
                 engine.flags.append(stop)
             break
+        if control is not None:
+            stop = control.update(engine)
+            if stop is not None:
+                break
         if target is not None and target.due(engine.n_samples):
             if target.met(engine.analyse([]), engine.n_samples):
                 stop = TARGET
@@ -212,18 +222,18 @@ def sample(engine, target: ErrorTarget | None = None, checkpoint=None) -> Sampli
     return Sampling(stop, target)
 
 
-def run(engine, rel_error: float | None = None, checkpoint=None):
+def run(engine, rel_error: float | None = None, control=None, checkpoint=None):
     """Drive ``engine`` (see the module docstring) to its :class:`ShearRunResult`.
 
     ``rel_error`` None: a fixed-length run to the engine's collision budget. Otherwise the run
     stops when the error target is met (:class:`ErrorTarget`) and the budget is the cap; a run
-    that reaches the cap first is flagged :data:`NOT_REACHED`. ``checkpoint``: see
-    :func:`sample`; removed once the result is complete.
+    that reaches the cap first is flagged :data:`NOT_REACHED`. ``control``, ``checkpoint``: see
+    :func:`sample`; the checkpoint is removed once the result is complete.
     """
     target = None
     if rel_error is not None:
         target = ErrorTarget(rel_error, ("T", "eta") if engine.gamma_dot > 0 else ("T",))
-    sampling = sample(engine, target, checkpoint)
+    sampling = sample(engine, target, control, checkpoint)
     an = engine.analyse(engine.flags) if engine.n_samples >= engine.min_samples else None
     res = engine.result(an)
     if target is not None:

@@ -16,7 +16,8 @@ For each case:
   reference   --ref-seeds long fixed-length runs (seeds 1000...) of --ref-factor x the sequential
               runs' median length
   fixed       --fixed-seeds runs (seeds 2000...) at today's fixed setting: their error bars
-The reference mean is the error-weighted mean of all fixed-length runs (reference and fixed).
+The reference mean is the error-weighted mean of all fixed-length runs (reference and fixed) that
+reached a steady state.
 Reported: seed spread / requested error for T* and eta* (1 = the bars mean what they say; its
 relative uncertainty for k seeds is ~1/sqrt(2(k-1))), seed spread / mean reported error, the
 seed mean against the reference in combined standard errors, the mean reported error at the stop
@@ -103,7 +104,10 @@ def summarise(c):
     """The per-quantity statistics of a case from its runs (stored rows): recomputed on every
     call, so a change of the analysis applies to stored cases too."""
     seq, p, rel_error = c["sequential"], c["params"], c["rel_error"]
-    pool = c["reference"] + c["fixed"]     # every fixed-length run is an unbiased reference
+    # every fixed-length run that settled is an unbiased reference (a run still drifting, e.g.
+    # caught in a late jump between branches, has no steady mean to compare with)
+    pool = [r for r in c["reference"] + c["fixed"] if r["steady"]]
+    c["n_ref_not_steady"] = len(c["reference"]) + len(c["fixed"]) - len(pool)
     for q in ("T", "eta"):
         x, e = stats_of(seq, q)
         mean, spread = float(x.mean()), float(x.std(ddof=1))

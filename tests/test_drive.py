@@ -100,10 +100,11 @@ def test_error_target_needs_steady_and_enough_relaxation_times():
     good = dict(T=1.0, T_err=0.001, eta=2.0, eta_err=0.001, i0=0, steady=True,
                 tau_floor_samples=10.0)
     assert not t.met({**good, "steady": False}, 10_000)
-    assert not t.met(good, 150)                 # 150 steady samples < 20 tau = 200
+    assert not t.met(good, 450)                 # 450 steady samples < 50 tau = 500
     assert not t.met({**good, "i0": 9_900}, 10_000)
     assert not t.met({**good, "eta_err": 0.03}, 10_000)
     assert not t.met({**good, "eta_err": math.nan}, 10_000)
+    assert not t.met(good, 10_000, ["short_run:steady_part=40_tau_int(T)<50"])
     assert t.met(good, 10_000)
     assert drive.ErrorTarget(0.01, ("T",)).met({**good, "eta": math.nan}, 10_000)
     # the next check is 15 % further on

@@ -123,10 +123,15 @@ class ErrorTarget:
     excluded). Checked at geometrically growing sample counts (every ``growth`` - 1 more samples,
     at least ``min_step``), so the analyses cost a fixed fraction of the run whatever its length.
     Never stops before the steady part holds ``min_steady`` samples and ``min_steady_tau``
-    relaxation times of T (the estimators need blocks longer than it and enough of them; a
-    noisy error estimate read as often as this one would otherwise stop early when it happens
-    to be low), nor while the analysis calls the run not steady. ``quantities``: whose errors
-    count (T only at gamma_dot = 0, where there is no eta).
+    relaxation times of T, nor while the analysis calls the run not steady or flags it
+    ``short_run`` (the DSMC's own test, 50 integrated autocorrelation times of T): below ~50
+    relaxation times the error bars can be too small by up to 2x (granshear.dsmc), and a stop
+    rule that reads them as often as this one stops exactly when they happen to be low. Measured
+    (benchmarks/bench_rel_error.py): with 20 relaxation times as the minimum the DSMC at e = 0.8,
+    gamma_dot* = 0.02 stopped at 0.5 % after 220-650 collisions per particle with a seed spread
+    1.95x its bars (8 seeds; one seed sat 5 bars high in a slow excursion that a fixed run of
+    1500 collisions per particle cut off as transient). ``quantities``: whose errors count (T only
+    at gamma_dot = 0, where there is no eta).
     """
 
     rel_error: float
@@ -134,22 +139,23 @@ class ErrorTarget:
     growth: float = 1.15
     min_step: int = 16
     min_steady: int = 128
-    min_steady_tau: float = 20.0
+    min_steady_tau: float = 50.0
     n_checks: int = 0
     next_check: int = 0
 
     def due(self, n_samples: int) -> bool:
         return n_samples >= max(self.next_check, self.min_steady)
 
-    def met(self, an: dict, n_samples: int) -> bool:
-        """Record one check of the analysis ``an`` of ``n_samples`` samples; True to stop."""
+    def met(self, an: dict, n_samples: int, flags=()) -> bool:
+        """Record one check of the analysis ``an`` of ``n_samples`` samples (``flags``: those the
+        analysis raised); True to stop."""
         self.n_checks += 1
         self.next_check = max(int(math.ceil(n_samples * self.growth)), n_samples + self.min_step)
-        return self.satisfied(an, n_samples)
+        return self.satisfied(an, n_samples, flags)
 
-    def satisfied(self, an: dict | None, n_samples: int) -> bool:
+    def satisfied(self, an: dict | None, n_samples: int, flags=()) -> bool:
         """Whether the analysis ``an`` of ``n_samples`` samples meets the target (no record)."""
-        if an is None or not an["steady"]:
+        if an is None or not an["steady"] or any(f.startswith("short_run") for f in flags):
             return False
         n_steady = n_samples - int(an["i0"])
         if n_steady < max(self.min_steady, self.min_steady_tau * an["tau_floor_samples"]):
@@ -184,7 +190,8 @@ def sample(engine, target: ErrorTarget | None = None) -> Sampling:
                 engine.flags.append(stop)
             break
         if target is not None and target.due(engine.n_samples):
-            if target.met(engine.analyse([]), engine.n_samples):
+            flags: list[str] = []
+            if target.met(engine.analyse(flags), engine.n_samples, flags):
                 stop = TARGET
                 break
     engine.finish()
@@ -213,7 +220,7 @@ def record_target(res, sampling: Sampling, an: dict | None, n_samples: int) -> N
     """The error target's bookkeeping into ``res.extra`` (and the flag if it was not met: the
     cap came first and the final analysis does not meet it either)."""
     t = sampling.target
-    reached = sampling.stop == TARGET or t.satisfied(an, n_samples)
+    reached = sampling.stop == TARGET or t.satisfied(an, n_samples, res.flags)
     res.extra.update(rel_error=t.rel_error, rel_error_T=relative_error(an, "T"),
                      rel_error_eta=relative_error(an, "eta"), error_target_reached=reached, n_error_checks=t.n_checks,
                      collisions_per_particle_used=res.n_collisions / res.n_particles)

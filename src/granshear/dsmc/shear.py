@@ -96,7 +96,8 @@ def _decimated_series(tr: DSMCTrace, gamma_dot: float, n_max: int = 256) -> dict
 # ============================================================================ the engine's part
 class ShearRun:
     """A DSMC shear run as a :mod:`granshear.drive` engine: one ``advance`` is one kernel chunk
-    (``System.chunk`` collisions: max(20 N, min(2·10^5, budget/64)), many samples)."""
+    (``System.chunk`` collisions: 5 % of those so far, at least 20 N, at most 2·10^5; many
+    samples)."""
 
     name = "dsmc"
     min_samples = 1            # the analysis copes with any non-empty trace

@@ -138,8 +138,9 @@ class System:
                                  f"N={n_particles}")
         self.prog = Progress(budget, desc, unit="coll", log_every=log_every)
         # collisions per kernel call: the granularity of progress lines and of the error target's
-        # checks (not of the trajectory: the kernel returns at step ends and resumes seamlessly)
-        self.chunk = max(20 * n_particles, min(200_000, budget // 64))
+        # checks (not of the trajectory: the kernel returns at step ends and resumes seamlessly);
+        # 5 % of the collisions so far (the checks come every 15 %), at least 20 N, at most 2e5
+        self.chunk_min, self.chunk_max = 20 * n_particles, 200_000
         self.k = 0
         self.wall_seconds = math.nan
         self.params = dict(e1=law.e1, e2=law.e2, gamma_dot=float(gamma_dot),
@@ -161,6 +162,11 @@ class System:
     def T(self) -> float:
         """The current temperature."""
         return float(self.fst[2])
+
+    @property
+    def chunk(self) -> int:
+        """Collisions of the next :meth:`advance`."""
+        return max(self.chunk_min, min(self.chunk_max, int(self.ist[0]) // 20))
 
     def advance(self) -> None:
         """One chunk of ~``self.chunk`` collisions (to a step end), or to the budget."""

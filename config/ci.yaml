@@ -42,6 +42,7 @@ md:
   fig1:
     engine: edmd
     n_particles: 108
+    rel_error: 0.2            # exercises the error-target stop (min_particles(edmd, 0.2) = 75)
     collisions_per_particle: 20
     seeds: [0]
     runtime_min: 5
@@ -52,6 +53,7 @@ md:
   fig2:
     engine: edmd
     n_particles: 108
+    rel_error: null           # fixed-length runs
     collisions_per_particle: 20
     seeds: [0]
     runtime_min: 5
@@ -62,6 +64,7 @@ md:
     stress: [0.001236]          # one stress-controlled run, on the middle branch
     stress_collisions_per_particle: 20
   compare:
+    rel_error: null
     engines:
       edmd: {n_particles: 108, collisions_per_particle: 20}
       dsmc: {n_particles: 500, collisions_per_particle: 50}

@@ -55,7 +55,8 @@ md:
   fig1:
     engine: edmd
     n_particles: 2000
-    collisions_per_particle: 3000
+    rel_error: 0.01           # every run goes on until T* and eta* are known to 1 % (one s.e.)
+    collisions_per_particle: 3000   # ... or stops at this cap (flagged error_target_not_reached)
     seeds: [0]
     runtime_min: 30
     mem_mb: 1000
@@ -71,10 +72,10 @@ md:
   fig2:
     engine: edmd
     n_particles: 2000
-    # next to the folds T relaxes slowly (s = dlnγ̇/dlnT -> 0): with honest error bars (relaxation
-    # time as the floor of the correlation time) 4000 collisions/particle gave 2.8 % on T* at
-    # γ̇* = 0.0138 (upper); 12000 brings every point under 2 %
-    collisions_per_particle: 12000
+    rel_error: 0.01
+    # next to the folds T relaxes slowly (s = dlnγ̇/dlnT -> 0) and 1 % takes ~10^4 collisions per
+    # particle at N = 2000 (benchmarks/bench_rel_error.py), far from them ~10^2: the cap
+    collisions_per_particle: 24000
     seeds: [0]
     runtime_min: 60
     mem_mb: 1000
@@ -97,6 +98,7 @@ md:
     stress: [0.000742, 0.001236, 0.001432, 0.002024]
     stress_collisions_per_particle: 2500
   compare:                # supplementary figure: every point run by every engine listed here
+    rel_error: 0.01
     engines:
       edmd: {n_particles: 2000, collisions_per_particle: 4000}
       dsmc: {n_particles: 10000, collisions_per_particle: 2000}

@@ -96,10 +96,13 @@ $defs:
         default: edmd
         description: "'edmd' (event-driven MD) or 'dsmc' (direct simulation Monte Carlo)"
       n_particles:
-        type: integer
+        type: [integer, string]
         minimum: 2
+        pattern: "^auto$"
         default: 1000
-        description: "an integer >= 2"
+        description: >-
+          an integer >= 2, or 'auto' with rel_error set (the smallest N whose finite-size bias
+          stays under a third of rel_error, granshear.drive.min_particles)
       collisions_per_particle:
         type: number
         exclusiveMinimum: 0
@@ -167,7 +170,11 @@ $defs:
     required: [n_particles, collisions_per_particle]
     description: "{n_particles: integer >= 2, collisions_per_particle: number > 0}"
     properties:
-      n_particles: {type: integer, minimum: 2, description: "an integer >= 2"}
+      n_particles:
+        type: [integer, string]
+        minimum: 2
+        pattern: "^auto$"
+        description: "an integer >= 2, or 'auto' with rel_error set (granshear.drive.min_particles)"
       collisions_per_particle:
         type: number
         exclusiveMinimum: 0

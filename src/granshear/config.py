@@ -104,12 +104,46 @@ def semantic_errors(config: dict) -> list[str]:
         if not th["T_min"] < th["T_max"]:
             out.append(f"config key 'theory': T_min ({th['T_min']}) must be < T_max ({th['T_max']})")
     out.extend(_scurve_errors(config, config.get("phi", 0.01)))
+    out.extend(_size_errors(config))
     for fig in ("fig1",):
         md = ((config.get("md") or {}).get(fig)) or {}
         for k in ("stress", "stress_collisions_per_particle"):
             if isinstance(md, dict) and md.get(k) not in (None, []):
                 out.append(f"config key 'md.{fig}.{k}': stress-controlled runs are drawn in Fig. 2 "
                            f"only (md.fig2.{k})")
+    return out
+
+
+def _size_errors(config: dict) -> list[str]:
+    """With ``rel_error`` set, a figure's N must keep the finite-size bias under a third of it
+    (:func:`granshear.drive.min_particles`), or be 'auto'; 'auto' needs ``rel_error``."""
+    from granshear.drive import FINITE_SIZE_C, min_particles
+    out = []
+    for fig in MD_FIGURES:
+        md = (config.get("md") or {}).get(fig)
+        if not isinstance(md, dict):
+            continue
+        rel = md.get("rel_error")
+        if not (rel is None or (isinstance(rel, (int, float)) and 0 < rel < 1)):
+            continue  # the schema reports it
+        sizes = [(f"md.{fig}", md.get("engine", "edmd"), md)]
+        sizes += [(f"md.{fig}.engines.{e}", e, v) for e, v in (md.get("engines") or {}).items()
+                  if isinstance(v, dict)]
+        for key, engine, block in sizes:
+            n = block.get("n_particles")
+            if n is None or engine not in ENGINES:
+                continue
+            if n == "auto":
+                if rel is None:
+                    out.append(f"config key '{key}.n_particles': 'auto' needs md.{fig}.rel_error "
+                               f"(a number in (0, 1)); without it give an integer >= 2")
+            elif isinstance(n, int) and not isinstance(n, bool) and rel is not None:
+                need = min_particles(engine, rel)
+                if n < need:
+                    out.append(f"config key '{key}.n_particles': {n} is too small for "
+                               f"md.{fig}.rel_error = {rel:g}. Allowed: an integer >= {need} (the "
+                               f"{engine} finite-size bias of T* is about -{FINITE_SIZE_C[engine]:g}"
+                               f"/N and may take at most a third of rel_error), or 'auto'")
     return out
 
 
@@ -221,6 +255,9 @@ def md_settings(config: dict, fig: str, engine: str) -> dict:
     """The run settings of ``fig``'s simulations with ``engine`` (per-engine sizes override)."""
     md = dict(config["md"][fig])
     md.update((md.pop("engines", None) or {}).get(engine, {}))
+    if md.get("n_particles") == "auto":
+        from granshear.drive import min_particles
+        md["n_particles"] = min_particles(engine, md["rel_error"])
     return md
 
 
@@ -266,7 +303,7 @@ def stress_jobs(config: dict) -> list[dict]:
 def stress_settings(config: dict) -> dict:
     """Run settings of the stress-controlled runs: Fig. 2's, with ``stress_collisions_per_particle``
     (when given) in place of ``collisions_per_particle``."""
-    md = dict(config["md"]["fig2"])
+    md = md_settings(config, "fig2", config["md"]["fig2"].get("engine", "edmd"))
     if md.get("stress_collisions_per_particle") is not None:
         md["collisions_per_particle"] = md["stress_collisions_per_particle"]
     return md

@@ -110,6 +110,27 @@ def check_rel_error(rel_error):
     return check_range("rel_error", rel_error, 0.0, 1.0, hi_open=True)
 
 
+#: Finite-size bias of the steady T* in a box of N particles, dT/T ~ -c/N (phi = 0.01, e = 0.8,
+#: gamma_dot* = 0.02): EDMD N = 250 runs 1-2 % cold (c = 2.5-5; the upper end is taken), the DSMC's
+#: bias is -1.3/N (benchmarks/bench_trade_md.py, bench_dsmc.py; re-measured by
+#: benchmarks/bench_finite_size.py).
+FINITE_SIZE_C = {"edmd": 5.0, "dsmc": 1.3}
+#: the share of the requested error the bias may take: at a third it adds at most 5.4 % to the
+#: total error in quadrature
+BIAS_SHARE = 1.0 / 3.0
+
+
+def min_particles(engine: str, rel_error: float) -> int:
+    """The smallest N whose finite-size bias c/N (:data:`FINITE_SIZE_C`) is at most a third of
+    ``rel_error``: EDMD 15 / rel_error (1 %: 1500), DSMC 3.9 / rel_error (1 %: 390)."""
+    if engine not in FINITE_SIZE_C:
+        raise ValueError(f"engine must be one of {sorted(FINITE_SIZE_C)}, got {engine!r}")
+    rel_error = check_rel_error(rel_error)
+    if rel_error is None:
+        raise ValueError("min_particles needs a rel_error in (0, 1), got None")
+    return int(math.ceil(FINITE_SIZE_C[engine] / (BIAS_SHARE * rel_error) - 1e-9))
+
+
 def budget_of(n_particles: int, collisions_per_particle: float) -> int:
     """The collision cap N * collisions_per_particle (rounded), at least 1, else ValueError."""
     budget = int(round(n_particles * collisions_per_particle))

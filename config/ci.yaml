@@ -61,3 +61,17 @@ md:
   warmup:
     n_particles: 64
     collisions_per_particle: 2
+
+density:
+  phi: [0.05]
+  boundary_e1: [0.7, 0.85]
+  window: {e1: 0.80, e2: 0.99, phi: [0.02, 0.05]}
+  flow_curve: {e1: 0.80, e2: 0.99, phi: [0.05], n_T: 60}
+  md:
+    n_particles: 250
+    collisions_per_particle: 20
+    seeds: [0]
+    runtime_min: 5
+    mem_mb: 500
+    sets:
+      - {e1: 0.80, e2: 0.99, phi: 0.05, branches: [lower, upper], gamma_dot: [0.0732]}

@@ -94,3 +94,31 @@ md:
   warmup:                 # compiles each engine's numba kernels once, before the real runs
     n_particles: 64
     collisions_per_particle: 2
+
+# Finite density (supplementary Fig. 5 and fig_density): the Enskog–Grad theory (granshear.enskog)
+# and EDMD at the set's own phi, started from the Enskog steady state (branches as above, roots of
+# the Enskog flow curve). The top-level phi above is the letter's dilute gas and is not used here.
+density:
+  phi: [0.05, 0.1, 0.2, 0.3]          # Fig. 5(a): one boundary e2_c(e1) per phi (with the dilute one)
+  boundary_e1: [0.5, 0.6, 0.7, 0.8, 0.85, 0.9]   # ~20 s per e1 and phi
+  window:                             # Fig. 5(b): the bistable window of this law against phi
+    e1: 0.80
+    e2: 0.99
+    phi: {start: 0.01, stop: 0.3, num: 12}
+  flow_curve:                         # fig_density: eta*(gamma_dot*) with EDMD symbols
+    e1: 0.80
+    e2: 0.99
+    phi: [0.05, 0.2]
+    n_T: 200
+  md:                                 # N = 1000: box side 22 d at phi = 0.05, 13.8 d at 0.2
+    n_particles: 1000
+    collisions_per_particle: 1500
+    seeds: [0]
+    runtime_min: 60
+    mem_mb: 1000
+    sets:
+      # Enskog windows: 0.0705 < gamma_dot* < 0.0760 (phi 0.05), 0.2521 < gamma_dot* < 0.2709 (0.2)
+      - {e1: 0.80, e2: 0.99, phi: 0.05, branches: [lower, upper], gamma_dot: [0.0732]}
+      - {e1: 0.80, e2: 0.99, phi: 0.05, branches: [unique], gamma_dot: [0.064, 0.083]}
+      - {e1: 0.80, e2: 0.99, phi: 0.2, branches: [lower, upper], gamma_dot: [0.2615]}
+      - {e1: 0.80, e2: 0.99, phi: 0.2, branches: [unique], gamma_dot: [0.23, 0.30]}

@@ -174,6 +174,55 @@ $defs:
         description: "a list of compared sets (may be empty: no comparison figure)"
         items: {$ref: "#/$defs/md_set"}
 
+  volume_fraction_theory:
+    type: number
+    exclusiveMinimum: 0
+    maximum: 0.5
+    description: "a volume fraction for the Enskog theory: a number with 0 < phi <= 0.5"
+  volume_fraction_md:
+    type: number
+    exclusiveMinimum: 0
+    maximum: 0.3
+    description: "a volume fraction the EDMD engine runs: a number with 0 < phi <= 0.3"
+  phi_grid:
+    description: >-
+      a grid of volume fractions (each 0 < phi <= 0.5): a non-empty list of numbers, or
+      {start, stop, num (>= 1), spacing: linear|log}
+    anyOf:
+      - type: array
+        minItems: 1
+        items: {$ref: "#/$defs/volume_fraction_theory"}
+      - type: object
+        additionalProperties: false
+        required: [start, stop, num]
+        properties:
+          start: {$ref: "#/$defs/volume_fraction_theory"}
+          stop: {$ref: "#/$defs/volume_fraction_theory"}
+          num: {type: integer, minimum: 1, description: "an integer >= 1"}
+          spacing: {enum: [linear, log], default: linear, description: "'linear' or 'log'"}
+  density_md_set:
+    type: object
+    additionalProperties: false
+    required: [e1, e2, phi, gamma_dot]
+    description: "a simulated set {e1, e2, phi, gamma_dot: [...], branches: [lower|upper|unique ...]}"
+    properties:
+      e1: {$ref: "#/$defs/restitution"}
+      e2: {$ref: "#/$defs/restitution"}
+      phi: {$ref: "#/$defs/volume_fraction_md"}
+      gamma_dot:
+        type: array
+        description: "a list of shear rates gamma_dot* = gamma_dot d / v_c, each > 0 (may be empty)"
+        items: {$ref: "#/$defs/positive"}
+      branches:
+        type: array
+        minItems: 1
+        uniqueItems: true
+        default: [unique]
+        description: >-
+          a non-empty list of start states among 'lower', 'upper' (lowest / highest root of the
+          Enskog theory) and 'unique' (the single root)
+        items: {enum: [lower, upper, unique], description: "one of 'lower', 'upper', 'unique'"}
+
 properties:
   phi:
     type: number
@@ -261,3 +310,85 @@ properties:
             exclusiveMinimum: 0
             default: 2
             description: "a number > 0"
+  density:
+    type: object
+    additionalProperties: false
+    required: [phi, boundary_e1, window, flow_curve]
+    description: >-
+      finite density (Enskog theory, supplementary Fig. 5 and fig_density): keys phi, boundary_e1,
+      window, flow_curve, md
+    properties:
+      phi:
+        type: array
+        minItems: 1
+        uniqueItems: true
+        description: "the volume fractions of Fig. 5(a): a non-empty list of numbers 0 < phi <= 0.5"
+        items: {$ref: "#/$defs/volume_fraction_theory"}
+      boundary_e1: {$ref: "#/$defs/e_grid"}
+      window:
+        type: object
+        additionalProperties: false
+        required: [e1, e2, phi]
+        description: "the bistable window of one law {e1, e2} against a grid of phi (Fig. 5(b))"
+        properties:
+          e1: {$ref: "#/$defs/restitution"}
+          e2: {$ref: "#/$defs/restitution"}
+          phi: {$ref: "#/$defs/phi_grid"}
+      flow_curve:
+        type: object
+        additionalProperties: false
+        required: [e1, e2, phi]
+        description: "eta*(gamma_dot*) of one law {e1, e2} at a few phi (fig_density)"
+        properties:
+          e1: {$ref: "#/$defs/restitution"}
+          e2: {$ref: "#/$defs/restitution"}
+          phi:
+            type: array
+            minItems: 1
+            maxItems: 4
+            uniqueItems: true
+            description: "1 to 4 volume fractions, each 0 < phi <= 0.5"
+            items: {$ref: "#/$defs/volume_fraction_theory"}
+          n_T:
+            type: integer
+            minimum: 10
+            maximum: 5000
+            default: 200
+            description: "the number of temperatures of a flow curve: an integer in [10, 5000]"
+      md:
+        type: object
+        additionalProperties: false
+        required: [sets]
+        description: "EDMD symbols of fig_density, started from the Enskog theory at the set's phi"
+        properties:
+          n_particles:
+            type: integer
+            minimum: 2
+            default: 1000
+            description: "an integer >= 2"
+          collisions_per_particle:
+            type: number
+            exclusiveMinimum: 0
+            default: 1500
+            description: "a number > 0 (total collisions per particle of one run, transient included)"
+          seeds:
+            type: array
+            minItems: 1
+            uniqueItems: true
+            default: [0]
+            description: "a non-empty list of distinct integers >= 0"
+            items: {type: integer, minimum: 0, description: "an integer >= 0"}
+          runtime_min:
+            type: number
+            exclusiveMinimum: 0
+            default: 60
+            description: "a number > 0: wall-time request of one run in minutes (cluster schedulers)"
+          mem_mb:
+            type: integer
+            minimum: 100
+            default: 1000
+            description: "an integer >= 100: memory request of one run in MB"
+          sets:
+            type: array
+            description: "a list of simulated sets (may be empty: no simulation symbols)"
+            items: {$ref: "#/$defs/density_md_set"}

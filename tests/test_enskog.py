@@ -262,3 +262,43 @@ def test_no_boundary_at_e1_one_and_constant_e():
 def test_bad_input_is_rejected(kwargs, needle):
     with pytest.raises(ValueError, match=needle):
         en.steady_state(kwargs.pop("e1"), kwargs.pop("e2"), kwargs.pop("T"), **kwargs)
+
+
+# ----------------------------------------------------------------------------- workflow config
+def test_density_config_validates_and_expands():
+    from pathlib import Path
+
+    import yaml
+
+    from granshear import config as gcfg
+
+    root = Path(__file__).resolve().parents[1] / "config"
+    schema = root / "schema.yaml"
+    for name in ("config.yaml", "ci.yaml"):
+        cfg = yaml.safe_load((root / name).read_text())
+        if name == "ci.yaml":
+            base = yaml.safe_load((root / "config.yaml").read_text())
+            base.update(cfg)
+            cfg = base
+        assert gcfg.config_errors(cfg, schema) == []
+        jobs = gcfg.density_md_jobs(cfg)
+        n = sum(len(s["gamma_dot"]) * len(s.get("branches", ["unique"]))
+                for s in cfg["density"]["md"]["sets"]) * len(cfg["density"]["md"]["seeds"])
+        assert len(jobs) == n and all(j["engine"] == "edmd" for j in jobs)
+        assert gcfg.density_md_jobs({**cfg, "simulate": False}) == []
+    bad = yaml.safe_load((root / "config.yaml").read_text())
+    bad["density"]["md"]["sets"][0]["phi"] = 0.4
+    errs = gcfg.config_errors(bad, schema)
+    assert any("density.md.sets[0].phi" in e and "0 < phi <= 0.3" in e for e in errs), errs
+
+
+def test_start_temperature_on_enskog_branches():
+    lo, r1 = en.start_temperature(0.8, 0.99, 0.0732, "lower", phi=0.05)
+    hi, r2 = en.start_temperature(0.8, 0.99, 0.0732, "upper", phi=0.05)
+    mid, r3 = en.start_temperature(0.8, 0.99, 0.0732, "unique", phi=0.05)
+    assert lo < mid < hi and "three" in r1 + r2 + r3
+    for T in (lo, mid, hi):
+        g = float(en.steady_state(0.8, 0.99, np.array([T]), phi=0.05).gamma_dot[0])
+        assert g == pytest.approx(0.0732, rel=1e-9)
+    with pytest.raises(ValueError, match="branch"):
+        en.start_temperature(0.8, 0.99, 0.0732, "middle", phi=0.05)

@@ -289,3 +289,31 @@ def job_logging(log_path):
     logging.captureWarnings(True)
     warnings.simplefilter("default")
     return logging.getLogger("granshear.workflow")
+
+
+# --------------------------------------------------------------------------------------------
+# finite density (config key 'density', rules/density.smk)
+# --------------------------------------------------------------------------------------------
+def density_enabled(config: dict) -> bool:
+    """Whether the config has the finite-density section (supplementary Fig. 5, fig_density)."""
+    return bool(config.get("density"))
+
+
+def density_md_jobs(config: dict) -> list[dict]:
+    """One dict per EDMD run of fig_density: phi, engine, e1, e2, gamma_dot, branch, seed
+    (strings, formatted with :func:`fmt`); none when ``simulate`` is false. Duplicates dropped."""
+    if not config.get("simulate", True) or not density_enabled(config):
+        return []
+    md = config["density"].get("md") or {}
+    jobs, seen = [], set()
+    for s in md.get("sets", []):
+        for gd in s.get("gamma_dot", []):
+            for branch in s.get("branches", ["unique"]):
+                for seed in md.get("seeds", [0]):
+                    job = dict(phi=fmt(s["phi"]), engine="edmd", e1=fmt(s["e1"]), e2=fmt(s["e2"]),
+                               gamma_dot=fmt(gd), branch=branch, seed=str(int(seed)))
+                    k = tuple(job.values())
+                    if k not in seen:
+                        seen.add(k)
+                        jobs.append(job)
+    return jobs

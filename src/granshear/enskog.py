@@ -255,15 +255,15 @@ def _solve_pi(M: Moments, g, nT):
     return pi, np.einsum("...aa->...", Bal)
 
 
-A_FLOOR = 1e-4  # below a* = A_FLOOR n χ (γ̇ ~ 1e-4 collision frequencies) stresses are scaled (_residual)
+A_FLOOR = 1e-4  # below a* = A_FLOOR n χ (γ̇ ~ 1e-4 collision frequencies): see _residual
 
 
 def _residual(e1, e2, T, astar, phi, v_c, n_mu, n_az):
     """Energy-balance residual −γ̇ P_xy − (3/2) n ζ T, scaled by n T^{3/2}, at a* = γ̇/√T.
 
     Returns (R, M, π, ã) with the moments and π evaluated at ã = max(a*, A_FLOOR n χ). Below the
-    floor (γ̇ below 1e-4 of the collision frequency) the gas is Newtonian to O(1e-8) (P_xy ∝ γ̇, ζ independent of γ̇), so the heating is
-    scaled as (a*/ã)² from ã: when the dissipation is exponentially small (e1 = 1 and T → 0, or
+    floor (γ̇ below 1e-4 of the collision frequency) the gas is Newtonian to O(1e-8) (P_xy ∝ γ̇,
+    ζ independent of γ̇), so the heating is scaled as (a*/ã)² from ã: when the dissipation is exponentially small (e1 = 1 and T → 0, or
     e2 = 1 and T → ∞) a* follows it down, where the direction quadrature's round-off of the odd
     (xy) moments (~1e-16 of the even ones) would otherwise swamp the heating.
     """
@@ -273,7 +273,8 @@ def _residual(e1, e2, T, astar, phi, v_c, n_mu, n_az):
     n = number_density(phi)
     nT = n * T
     pi, _ = _solve_pi(M, g, nT)
-    pxy = nT * pi[..., 0, 1] + M.Pc0[..., 0, 1] + np.einsum("...cd,...cd->...", M.PcB[..., 0, 1, :, :], pi)
+    pxy = (nT * pi[..., 0, 1] + M.Pc0[..., 0, 1]
+           + np.einsum("...cd,...cd->...", M.PcB[..., 0, 1, :, :], pi))
     zeta = M.z0 + np.einsum("...cd,...cd->...", M.zB, pi)
     R = (-g * pxy * (astar / at) ** 2 - 1.5 * nT * zeta) / (nT * np.sqrt(T))
     return R, M, pi, at
@@ -609,3 +610,23 @@ def temperatures_at(e1, e2, gamma_dot, *, phi, v_c=1.0, T_range=(1e-6, 1e6)) -> 
         raise ValueError(f"gamma_dot={g} has no Enskog steady state for (e1, e2)=({e1}, {e2}) "
                          f"at phi={phi} with T in {T_range}")
     return np.exp(np.array(sorted(roots)))
+
+
+def start_temperature(e1, e2, gamma_dot, branch, *, phi):
+    """The initial T* of a simulation at finite density started on ``branch`` of the Enskog–Grad
+    flow curve: (T_init, rule in words). 'lower'/'upper': the lowest/highest root of γ̇(T) = γ̇
+    (the single root outside the bistable window); 'unique': the single root, or the middle
+    (unstable) one of three, which lets the run choose its branch."""
+    if branch not in ("lower", "upper", "unique"):
+        raise ValueError(f"branch must be one of ('lower', 'upper', 'unique'), got {branch!r}")
+    roots = temperatures_at(e1, e2, gamma_dot, phi=phi)
+    three = roots.size >= 3
+    if branch == "lower":
+        return float(roots[0]), ("lowest of three Enskog roots (lower branch)" if three
+                                 else "unique Enskog root")
+    if branch == "upper":
+        return float(roots[-1]), ("highest of three Enskog roots (upper branch)" if three
+                                  else "unique Enskog root")
+    if three:
+        return float(roots[1]), "middle (unstable) Enskog root of three: run picks its branch"
+    return float(roots[0]), "unique Enskog root"

@@ -14,7 +14,14 @@ phi = float(snakemake.params.phi)
 n_particles = int(snakemake.params.n_particles)
 cpp = float(snakemake.params.collisions_per_particle)
 
-T_init, T_init_rule = start_temperature(e1, e2, gamma_dot, w.branch, phi=phi)
+# the finite-density figure (rules/density.smk) starts from the Enskog theory at its own phi
+if getattr(snakemake.params, "start_theory", "grad") == "enskog":
+    from granshear.enskog import start_temperature as enskog_start
+
+    T_init, T_init_rule = enskog_start(e1, e2, gamma_dot, w.branch, phi=phi)
+else:
+    T_init, T_init_rule = start_temperature(e1, e2, gamma_dot, w.branch, phi=phi)
+figure = getattr(snakemake.params, "figure", None) or w.fig
 log.info("%s: e1=%g e2=%g gamma_dot*=%g branch=%s seed=%d N=%d coll/particle=%g T_init*=%.6g (%s)",
          w.engine, e1, e2, gamma_dot, w.branch, seed, n_particles, cpp, T_init, T_init_rule)
 log.info("NUMBA_CACHE_DIR=%s", os.environ.get("NUMBA_CACHE_DIR"))
@@ -35,7 +42,7 @@ r = res.to_dict()
 log.info("done in %.1f s: T*=%.6g+-%.2g eta*=%.6g+-%.2g steady=%s flags=%s", r["wall_seconds"],
          r["T"], r["T_err"], r["eta"], r["eta_err"], r["steady"], r["flags"])
 
-params = {"figure": w.fig, "engine": w.engine, "e1": e1, "e2": e2, "gamma_dot": gamma_dot,
+params = {"figure": figure, "engine": w.engine, "e1": e1, "e2": e2, "gamma_dot": gamma_dot,
           "branch": w.branch, "phi": phi, "n_particles": n_particles,
           "collisions_per_particle": cpp, "T_init": T_init, "T_init_rule": T_init_rule}
 write_json(snakemake.output[0], {"params": params, "result": r,

@@ -100,7 +100,7 @@ md:
 # the Enskog flow curve). The top-level phi above is the letter's dilute gas and is not used here.
 density:
   phi: [0.05, 0.1, 0.2, 0.3]          # Fig. 5(a): one boundary e2_c(e1) per phi (with the dilute one)
-  boundary_e1: [0.5, 0.6, 0.7, 0.8, 0.85, 0.9]   # ~20 s per e1 and phi
+  boundary_e1: [0.5, 0.7, 0.8, 0.9]   # ~10-40 s per e1 and phi (machine load)
   window:                             # Fig. 5(b): the bistable window of this law against phi
     e1: 0.80
     e2: 0.99

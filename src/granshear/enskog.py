@@ -454,8 +454,9 @@ class Fold:
     kind: str
 
 
-def _s_scalar(e1, e2, u, phi, v_c):
-    return float(dlog_gamma_dot_dlog_T(e1, e2, np.array([np.exp(u)]), phi=phi, v_c=v_c)[0])
+def _s_scalar(e1, e2, u, phi, v_c, n_mu=N_MU, n_az=N_AZ):
+    return float(dlog_gamma_dot_dlog_T(e1, e2, np.array([np.exp(u)]), phi=phi, v_c=v_c,
+                                       n_mu=n_mu, n_az=n_az)[0])
 
 
 def fold_log_T(e1, e2, *, phi, v_c=1.0, n_scan=N_SCAN, xtol=1e-10) -> list[float]:
@@ -485,9 +486,9 @@ def fold_log_T(e1, e2, *, phi, v_c=1.0, n_scan=N_SCAN, xtol=1e-10) -> list[float
     return sorted(roots)
 
 
-def _min_near(f, u, s, i):
+def _min_near(f, u, s, i, xatol=1e-9):
     lo, hi = u[max(i - 1, 0)], u[min(i + 1, len(u) - 1)]
-    res = optimize.minimize_scalar(f, bounds=(lo, hi), method="bounded", options={"xatol": 1e-9})
+    res = optimize.minimize_scalar(f, bounds=(lo, hi), method="bounded", options={"xatol": xatol})
     return (float(res.x), float(res.fun)) if res.fun < s[i] else (float(u[i]), float(s[i]))
 
 
@@ -515,29 +516,32 @@ def bistable_window(e1, e2, *, phi, v_c=1.0):
 
 
 MIN_SCAN_LOG_T = (np.log(1e-3), np.log(1e2))
-N_MIN_SCAN = 41
+N_MIN_SCAN = 25
+MIN_RULE = (12, 24)  # direction rule of the boundary search: s to ~1e-8 (γ̇, η to 5e-9 at φ = 0.3)
 
 
 def min_slope(e1, e2, *, phi, v_c=1.0, n_scan=N_MIN_SCAN) -> float:
     """min over T of s = d ln γ̇/d ln T (negative ⇔ S-shape; zero on the phase boundary).
 
     The minimum sits where collisions straddle v_c (T* between ~1e-2 and ~10); the scan covers
-    T* ∈ [1e-3, 1e2] (s → 1/2 outside, the Bagnold limits) and its lowest point is refined.
+    T* ∈ [1e-3, 1e2] (s → 1/2 outside, the Bagnold limits) and its lowest point is refined (to 1e-6
+    in ln T: s is flat there). Uses the 12 × 24 direction rule (``MIN_RULE``).
     """
     e1, e2 = check_pair(e1, e2)
     phi = check_phi(phi)
     if e1 == e2:
         return 0.5
+    nm, na = MIN_RULE
     u = np.linspace(*MIN_SCAN_LOG_T, int(n_scan))
-    s = dlog_gamma_dot_dlog_T(e1, e2, np.exp(u), phi=phi, v_c=v_c)
+    s = dlog_gamma_dot_dlog_T(e1, e2, np.exp(u), phi=phi, v_c=v_c, n_mu=nm, n_az=na)
     i = int(np.argmin(s))
     if i == 0 or i == len(u) - 1:
         return float(s[i])
-    f = lambda v: _s_scalar(e1, e2, v, phi, v_c)  # noqa: E731
-    return _min_near(f, u, s, i)[1]
+    f = lambda v: _s_scalar(e1, e2, v, phi, v_c, nm, na)  # noqa: E731
+    return _min_near(f, u, s, i, xatol=1e-6)[1]
 
 
-def critical_e2(e1, *, phi, v_c=1.0, xtol=1e-7) -> float:
+def critical_e2(e1, *, phi, v_c=1.0, xtol=1e-6) -> float:
     """e2 on the Enskog–Grad phase boundary at this e1 and φ: S-shapes exist for e2 above it.
 
     NaN where no S-shape exists for any e2 < 1 (min_T s ≥ 0 at e2 → 1). Brent's method on

@@ -16,18 +16,27 @@ win = pd.read_csv(snakemake.input.window).sort_values("phi")
 
 fig, (ax, bx) = plt.subplots(1, 2, figsize=(7.2, 3.4), layout="constrained")
 cmap = plt.get_cmap("viridis")
-d0 = bnds[0] if bnds else None
-if d0 is not None:
+if bnds:  # the dilute boundary does not depend on phi: every table carries it on its e1 values
+    d0 = pd.concat(bnds).drop_duplicates("e1").sort_values("e1")
     ok = d0["e2_dilute_critical"].notna()
     ax.plot(d0.loc[ok, "e1"], d0.loc[ok, "e2_dilute_critical"], color="black", ls="--", lw=1.2,
-            label=r"dilute (Boltzmann–Grad, any $\varphi$)")
+            zorder=4, label=r"dilute (Boltzmann–Grad, any $\varphi$)")
+# inset: the shift of the boundary, e2_c(phi) - e2_c(dilute), which is small on the main scale
+ins = ax.inset_axes([0.2, 0.56, 0.38, 0.37])
 for k, b in enumerate(sorted(bnds, key=lambda t: float(t["phi"].iloc[0]))):
     phi = float(b["phi"].iloc[0])
     ok = b["e2_critical"].notna()
-    ax.plot(b.loc[ok, "e1"], b.loc[ok, "e2_critical"], "o-", ms=3, lw=1.2,
-            color=cmap(0.15 + 0.7 * k / max(len(bnds) - 1, 1)),
+    color = cmap(0.15 + 0.7 * k / max(len(bnds) - 1, 1))
+    ax.plot(b.loc[ok, "e1"], b.loc[ok, "e2_critical"], "o-", ms=3, lw=1.2, color=color,
             label=rf"Enskog–Grad, $\varphi = {phi:g}$")
-    log.info("phi=%g: e2_c = %s", phi, b["e2_critical"].round(5).tolist())
+    ok2 = ok & b["e2_dilute_critical"].notna()
+    ins.plot(b.loc[ok2, "e1"], 1e3 * (b.loc[ok2, "e2_critical"] - b.loc[ok2, "e2_dilute_critical"]),
+             "o-", ms=2.5, lw=1.0, color=color)
+    log.info("phi=%g: e2_c = %s", phi, b["e2_critical"].round(6).tolist())
+ins.axhline(0.0, color="black", ls="--", lw=0.8)
+ins.set_xlabel(r"$e_1$", fontsize=7, labelpad=1)
+ins.set_ylabel(r"$10^3\,(e_2^\mathrm{c} - e_2^\mathrm{c,dilute})$", fontsize=7, labelpad=1)
+ins.tick_params(labelsize=6)
 ax.set_xlabel(r"$e_1$ (restitution for $v_n < v_\mathrm{c}$)")
 ax.set_ylabel(r"$e_2^\mathrm{c}$ (S-shape for $e_2 > e_2^\mathrm{c}$)")
 ax.set_title(r"(a) phase boundary $e_2^\mathrm{c}(e_1)$")

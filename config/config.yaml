@@ -112,13 +112,14 @@ density:
     n_T: 200
   md:                                 # N = 1000: box side 22 d at phi = 0.05, 13.8 d at 0.2
     n_particles: 1000
-    collisions_per_particle: 1500
+    collisions_per_particle: 1000     # ~2-4 min per run on a shared core; T* error ~1-3 %
     seeds: [0]
     runtime_min: 60
     mem_mb: 1000
     sets:
-      # Enskog windows: 0.0705 < gamma_dot* < 0.0760 (phi 0.05), 0.2521 < gamma_dot* < 0.2709 (0.2)
+      # Enskog windows: 0.0705 < gamma_dot* < 0.0760 (phi 0.05), 0.2521 < gamma_dot* < 0.2709 (0.2):
+      # inside from both branches, and one point above each window
       - {e1: 0.80, e2: 0.99, phi: 0.05, branches: [lower, upper], gamma_dot: [0.0732]}
-      - {e1: 0.80, e2: 0.99, phi: 0.05, branches: [unique], gamma_dot: [0.064, 0.083]}
+      - {e1: 0.80, e2: 0.99, phi: 0.05, branches: [unique], gamma_dot: [0.083]}
       - {e1: 0.80, e2: 0.99, phi: 0.2, branches: [lower, upper], gamma_dot: [0.2615]}
-      - {e1: 0.80, e2: 0.99, phi: 0.2, branches: [unique], gamma_dot: [0.23, 0.30]}
+      - {e1: 0.80, e2: 0.99, phi: 0.2, branches: [unique], gamma_dot: [0.30]}

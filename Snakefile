@@ -44,6 +44,7 @@ include: "workflow/rules/md.smk"
 include: "workflow/rules/figures.smk"
 include: "workflow/rules/scurve.smk"
 include: "workflow/rules/overlays.smk"
+include: "workflow/rules/density.smk"
 
 
 # Cheap joins and plots run in the main Snakemake process, not as cluster jobs.
@@ -57,6 +58,9 @@ localrules:
     fig4,
     fig_compare,
     fig_scurve,
+    join_md_density,
+    fig5,
+    fig_density,
 
 
 rule all:
@@ -67,4 +71,7 @@ rule all:
         if md_enabled(config, "compare") else [],
         # the supplementary S-curve figure (theory: stability, ramps), when the config has scurve
         scurve_targets(),
+        # the finite-density supplement (Enskog theory and EDMD), when the config has 'density'
+        expand("results/figures/{f}.{ext}", f=["fig5", "fig_density"], ext=["pdf", "png"])
+        if density_enabled(config) else [],
     default_target: True

@@ -14,10 +14,17 @@ e1, e2, gamma_dot, seed = float(w.e1), float(w.e2), float(w.gamma_dot), int(w.se
 phi = float(snakemake.params.phi)
 n_particles = int(snakemake.params.n_particles)
 cpp = float(snakemake.params.collisions_per_particle)   # the cap when rel_error is set
-rel_error = snakemake.params.rel_error
+rel_error = getattr(snakemake.params, "rel_error", None)
 rel_error = None if rel_error is None else float(rel_error)
 
-T_init, T_init_rule = start_temperature(e1, e2, gamma_dot, w.branch, phi=phi)
+# the finite-density figure (rules/density.smk) starts from the Enskog theory at its own phi
+if getattr(snakemake.params, "start_theory", "grad") == "enskog":
+    from granshear.enskog import start_temperature as enskog_start
+
+    T_init, T_init_rule = enskog_start(e1, e2, gamma_dot, w.branch, phi=phi)
+else:
+    T_init, T_init_rule = start_temperature(e1, e2, gamma_dot, w.branch, phi=phi)
+figure = getattr(snakemake.params, "figure", None) or w.fig
 log.info("%s: e1=%g e2=%g gamma_dot*=%g branch=%s seed=%d N=%d coll/particle=%g rel_error=%s "
          "T_init*=%.6g (%s)", w.engine, e1, e2, gamma_dot, w.branch, seed, n_particles, cpp,
          rel_error, T_init, T_init_rule)
@@ -71,7 +78,7 @@ if rel_error is not None and "rel_error" in r["extra"]:
              "reached" if ex["error_target_reached"] else "NOT reached (cap)", ex["rel_error_T"],
              ex["rel_error_eta"], ex["collisions_per_particle_used"], cpp, ex["n_error_checks"])
 
-params = {"figure": w.fig, "engine": w.engine, "e1": e1, "e2": e2, "gamma_dot": gamma_dot,
+params = {"figure": figure, "engine": w.engine, "e1": e1, "e2": e2, "gamma_dot": gamma_dot,
           "branch": w.branch, "phi": phi, "n_particles": n_particles,
           "collisions_per_particle": cpp, "rel_error": rel_error, "T_init": T_init,
           "T_init_rule": T_init_rule}

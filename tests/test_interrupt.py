@@ -79,6 +79,7 @@ class JobWatcher:
         self.finished: set[int] = set()
         self.lines: list[str] = []
         self._rule = None
+        self._lock = threading.Lock()
         self._t = threading.Thread(target=self._read, daemon=True)
         self._t.start()
 
@@ -86,17 +87,23 @@ class JobWatcher:
         with open(self.log, "w") as out:
             for line in self.proc.stdout:
                 out.write(line)
-                self.lines.append(line)
-                if m := self.START.match(line):
-                    self._rule = m.group(1)
-                elif (m := self.JOBID.match(line)) and self._rule:
-                    self.started[int(m.group(1))] = self._rule
-                    self._rule = None
-                elif m := self.DONE.search(line):
-                    self.finished.add(int(m.group(1)))
+                with self._lock:
+                    self.lines.append(line)
+                    if m := self.START.match(line):
+                        self._rule = m.group(1)
+                    elif (m := self.JOBID.match(line)) and self._rule:
+                        self.started[int(m.group(1))] = self._rule
+                        self._rule = None
+                    elif m := self.DONE.search(line):
+                        self.finished.add(int(m.group(1)))
 
     def running(self, rule: str) -> list[int]:
-        return [j for j, r in self.started.items() if r == rule and j not in self.finished]
+        with self._lock:
+            return [j for j, r in self.started.items() if r == rule and j not in self.finished]
+
+    def finished_of(self, rule: str) -> list[int]:
+        with self._lock:
+            return [j for j in self.finished if self.started.get(j) == rule]
 
     def wait_for(self, cond, timeout: float):
         t0 = time.monotonic()
@@ -131,9 +138,8 @@ def interrupt_then_rerun(wd: Path, reference: Path, how: str) -> str:
     if how == "INT":
         ok = watch.wait_for(lambda: watch.running("run_md"), RUN_TIMEOUT)
     else:
-        ok = watch.wait_for(
-            lambda: watch.running("run_md")
-            and any(watch.started[j] == "run_md" for j in watch.finished), RUN_TIMEOUT)
+        ok = watch.wait_for(lambda: watch.running("run_md") and watch.finished_of("run_md"),
+                            RUN_TIMEOUT)
     assert ok, "no simulation job was seen running:\n" + "".join(watch.lines[-40:])
     running = watch.running("run_md")
     time.sleep(0.5)  # inside the job's script, not at its very start

@@ -230,11 +230,12 @@ def test_time_limit_kill_is_retried_with_twice_the_time(slurm_run, jobcomp):
     wd, _, recs = slurm_run
     overhead_s = md_job_overhead(wd, (wd / "snakemake.out").read_text(), recs)
     # simulation time per collision per particle at this size, from two short local runs
-    a, b = 2000.0, 6000.0
+    a, b = 1000.0, 3000.0
     ta, tb = _time_run(a), _time_run(b)
     slope = (tb - ta) / (b - a)
     cpp = round((TARGET_S - overhead_s - (ta - slope * a)) / slope, -2)
-    assert cpp > b, (ta, tb, overhead_s)
+    assert slope > 0 and cpp >= 100, ("a SLURM job's fixed cost leaves no time for a simulation "
+                                      "to fill", ta, tb, overhead_s)
 
     # Sized from local timings; should the SLURM job still come out shorter than its first
     # limit (not killed) or longer than twice it, the size is corrected from the SLURM run time
@@ -248,8 +249,10 @@ def test_time_limit_kill_is_retried_with_twice_the_time(slurm_run, jobcomp):
         target = ("results/md/{fig}/{engine}/e1_{e1}_e2_{e2}/gd_{gamma_dot}_{branch}_s{seed}.json"
                   .format(**point))
         t0 = time.monotonic()
-        r = run([SNAKEMAKE, *slurm_args(), "--configfile", "config/ci.yaml", "timeout.yaml",
-                 target], cwd=wd, timeout=RUN_TIMEOUT, env=env(), log=wd / f"timeout_{seed}.out")
+        # (the target first: --configfile would take it for one more config file)
+        r = run([SNAKEMAKE, target, *slurm_args(), "--configfile", "config/ci.yaml",
+                 "timeout.yaml"], cwd=wd, timeout=RUN_TIMEOUT, env=env(),
+                log=wd / f"timeout_{seed}.out")
         out = r.stdout + r.stderr
         info = (f"cpp={cpp:g} (local {ta:.1f} s at {a:g}, {tb:.1f} s at {b:g}; job overhead "
                 f"{overhead_s:.1f} s), run {time.monotonic() - t0:.0f} s")

@@ -168,3 +168,56 @@ def test_source_digest_changes_with_any_source_file(tmp_path):
     (tmp_path / "edmd" / "calendar.py").rename(tmp_path / "edmd" / "queue.py")
     assert gcfg.source_digest(tmp_path) != d0          # a renamed module counts too
     assert gcfg.source_digest() != d0                  # the package itself
+
+
+# ------------------------------------------------------------------ N chosen from the accuracy
+def test_min_particles_rule():
+    from granshear.drive import FINITE_SIZE_C, min_particles
+    # c / N <= rel_error / 3 at the returned N, and not at N - 1
+    for engine in ("edmd", "dsmc"):
+        for rel in (0.05, 0.01, 0.003, 0.001):
+            n = min_particles(engine, rel)
+            assert FINITE_SIZE_C[engine] / n <= rel / 3 * (1 + 1e-12)
+            assert FINITE_SIZE_C[engine] / (n - 1) > rel / 3
+    assert [min_particles("edmd", r) for r in (0.05, 0.01, 0.003)] == [300, 1500, 5000]
+    with pytest.raises(ValueError, match="rel_error"):
+        min_particles("edmd", 0.0)
+    with pytest.raises(ValueError, match="engine"):
+        min_particles("lammps", 0.01)
+
+
+def test_n_particles_checked_against_rel_error(cfg):
+    cfg["md"]["fig1"].update(rel_error=0.01, n_particles=1000)
+    errs = gcfg.config_errors(cfg, SCHEMA)
+    assert any("md.fig1.n_particles" in e and ">= 1500" in e for e in errs), errs
+    cfg["md"]["fig1"]["n_particles"] = 1500
+    assert gcfg.config_errors(cfg, SCHEMA) == []
+    cfg["md"]["fig1"]["n_particles"] = "auto"
+    assert gcfg.config_errors(cfg, SCHEMA) == []
+    assert gcfg.md_settings(cfg, "fig1", "edmd")["n_particles"] == 1500
+    cfg["md"]["fig1"]["rel_error"] = None
+    errs = gcfg.config_errors(cfg, SCHEMA)
+    assert any("md.fig1.n_particles" in e and "needs md.fig1.rel_error" in e for e in errs), errs
+    cfg["md"]["fig1"]["n_particles"] = "many"
+    errs = gcfg.config_errors(cfg, SCHEMA)
+    assert any("md.fig1.n_particles" in e and "'auto'" in e for e in errs), errs
+
+
+def test_compare_engine_sizes_use_their_own_engine_rule(cfg):
+    cfg["md"]["compare"]["rel_error"] = 0.01
+    cfg["md"]["compare"]["engines"]["dsmc"]["n_particles"] = 400     # >= 390 (DSMC)
+    cfg["md"]["compare"]["engines"]["edmd"]["n_particles"] = 400     # < 1500 (EDMD)
+    errs = gcfg.config_errors(cfg, SCHEMA)
+    assert [e for e in errs if "n_particles" in e] and all(
+        "md.compare.engines.edmd.n_particles" in e for e in errs if "n_particles" in e), errs
+
+
+def test_presets_are_valid_and_defined_by_accuracy(cfg):
+    for name, rel in (("draft", 0.05), ("precise", 0.003)):
+        with open(ROOT / "config" / "presets" / f"{name}.yaml") as fh:
+            m = merged(cfg, yaml.safe_load(fh))
+        assert gcfg.config_errors(m, SCHEMA) == []
+        for fig in ("fig1", "fig2", "compare"):
+            assert m["md"][fig]["rel_error"] == rel
+    for fig in ("fig1", "fig2", "compare"):
+        assert cfg["md"][fig]["rel_error"] == 0.01

@@ -32,11 +32,17 @@ physics is Galilean invariant).
 Modules
 -------
 restitution  the step law e(v_n) (constant e as e1 = e2), shared by theory, MD and DSMC
-theory       Ω integrals, ζ, ν, Grad's steady state as a function of T, Bagnold asymptotes
+theory       Ω integrals, ζ, ν, Grad's steady state as a function of T, Bagnold asymptotes, the
+             fold root finder; the time-dependent moment equations and their stability
 sshape       fold points, bistable window, branches, phase boundary in (e1, e2)
+dynamics     Grad's moment equations in time: imposed shear rate or stress, ramps (hysteresis)
+enskog       Grad's method for the Enskog equation: the same at finite density
 edmd         event-driven molecular dynamics with Lees–Edwards boundaries
 dsmc         direct simulation Monte Carlo of the homogeneous shear flow (Boltzmann limit)
-stats        block averages, steady-state detection
+drive        what every engine's run does: sample loop, error target, N from the accuracy, result
+control      stress controller and shear-rate ramps for the runs
+checkpoint   atomic checkpoints of a run and resume
+stats        block averages, steady-state detection, error bars
 io           atomic writes and provenance
 """
 

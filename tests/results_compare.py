@@ -41,7 +41,7 @@ def copy_workflow(dest: Path) -> Path:
 
 
 def numba_cache_dir() -> str:
-    """One numba cache for all the test runs of a session (the workflow keys it by a hash of the
+    """One numba cache for all the test runs of one pytest run (the workflow keys it by a hash of the
     package's sources), so each engine compiles once instead of once per temporary work tree."""
     d = Path(os.environ.get("GRANSHEAR_TEST_NUMBA_CACHE", ROOT / ".numba_cache"))
     return str(d.resolve())

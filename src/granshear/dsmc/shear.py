@@ -224,6 +224,23 @@ def initial_stress(law, T_init, phi, init, flags):
         return None
 
 
+def run_options(e1, e2, n_particles, collisions_per_particle, phi, seed, extra):
+    """The checked arguments and options every DSMC run shares: (law, n_particles, cpp, phi, seed,
+    dt_factor, chi, sample_every, streaming, init, log_every)."""
+    dt_factor = extra.get("dt_factor", 0.1)
+    chi = extra.get("chi", 1.0)
+    streaming = extra.get("streaming", "strang")
+    init = extra.get("init", "grad")
+    law, n_particles, cpp, phi, seed, dt_factor, chi, sample_every, _ = check_common(
+        e1, e2, n_particles, collisions_per_particle, phi, seed, dt_factor, chi, streaming,
+        extra.get("sample_every", None))
+    if init not in ("grad", "maxwell"):
+        raise ValueError(f"init must be 'grad' or 'maxwell', got {init!r}")
+    log_every = check_positive("log_every", extra.get("log_every", 10.0))
+    return (law, n_particles, cpp, phi, seed, dt_factor, chi, sample_every, streaming, init,
+            log_every)
+
+
 def run_shear(e1, e2, gamma_dot, *, n_particles, collisions_per_particle, phi=0.01, T_init=None,
               seed=0, rel_error=None, checkpoint=None, checkpoint_every=ckpt.DEFAULT_EVERY,
               **extra):
@@ -258,17 +275,9 @@ def run_shear(e1, e2, gamma_dot, *, n_particles, collisions_per_particle, phi=0.
     """
     drive.check_keywords(extra, _ALLOWED_EXTRA, "dsmc.run_shear")
     rel_error = drive.check_rel_error(rel_error)
-    dt_factor = extra.get("dt_factor", 0.1)
-    chi = extra.get("chi", 1.0)
-    streaming = extra.get("streaming", "strang")
-    init = extra.get("init", "grad")
-    law, n_particles, cpp, phi, seed, dt_factor, chi, sample_every, _ = check_common(
-        e1, e2, n_particles, collisions_per_particle, phi, seed, dt_factor, chi, streaming,
-        extra.get("sample_every", None))
+    (law, n_particles, cpp, phi, seed, dt_factor, chi, sample_every, streaming, init,
+     log_every) = run_options(e1, e2, n_particles, collisions_per_particle, phi, seed, extra)
     gamma_dot = drive.check_range("gamma_dot", gamma_dot, 0.0, 1e6)
-    if init not in ("grad", "maxwell"):
-        raise ValueError(f"init must be 'grad' or 'maxwell', got {init!r}")
-    log_every = check_positive("log_every", extra.get("log_every", 10.0))
     if law.is_elastic and T_init is None:
         raise ValueError("T_init is required for an elastic gas (e1 = e2 = 1): it heats up "
                          "forever under shear and has no steady temperature")
@@ -357,16 +366,8 @@ class ControlledRun(ShearRun):
 def _setup(who, e1, e2, gamma_dot, n_particles, collisions_per_particle, phi, T_init, seed,
            extra):
     """Checked arguments and a built DSMC System for a controlled run (as :func:`run_shear`)."""
-    dt_factor = extra.get("dt_factor", 0.1)
-    chi = extra.get("chi", 1.0)
-    streaming = extra.get("streaming", "strang")
-    init = extra.get("init", "grad")
-    law, n_particles, cpp, phi, seed, dt_factor, chi, sample_every, _ = check_common(
-        e1, e2, n_particles, collisions_per_particle, phi, seed, dt_factor, chi, streaming,
-        extra.get("sample_every", None))
-    if init not in ("grad", "maxwell"):
-        raise ValueError(f"init must be 'grad' or 'maxwell', got {init!r}")
-    log_every = check_positive("log_every", extra.get("log_every", 10.0))
+    (law, n_particles, cpp, phi, seed, dt_factor, chi, sample_every, streaming, init,
+     log_every) = run_options(e1, e2, n_particles, collisions_per_particle, phi, seed, extra)
     flags: list[str] = []
     init_P = initial_stress(law, T_init, phi, init, flags)
     sysm = build(law.e1, law.e2, gamma_dot, n_particles=n_particles, collisions_per_particle=cpp,

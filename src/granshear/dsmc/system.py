@@ -141,6 +141,7 @@ class System:
         # checks (not of the trajectory: the kernel returns at step ends and resumes seamlessly);
         # 5 % of the collisions so far (the checks come every 15 %), at least 20 N, at most 2e5
         self.chunk_min, self.chunk_max = 20 * n_particles, 200_000
+        self.chunk_fixed = 0          # > 0: every chunk this long (controlled runs set it)
         self.k = 0
         self.wall_seconds = math.nan
         self.params = dict(e1=law.e1, e2=law.e2, gamma_dot=float(gamma_dot),
@@ -165,8 +166,15 @@ class System:
 
     @property
     def chunk(self) -> int:
-        """Collisions of the next :meth:`advance`."""
+        """Collisions of the next :meth:`advance`: 5 % of those so far (within [chunk_min,
+        chunk_max]), or ``chunk_fixed`` when a controller cuts the chunks to its interval."""
+        if self.chunk_fixed > 0:
+            return self.chunk_fixed
         return max(self.chunk_min, min(self.chunk_max, int(self.ist[0]) // 20))
+
+    @chunk.setter
+    def chunk(self, n: int) -> None:
+        self.chunk_fixed = max(1, int(n))
 
     def advance(self) -> None:
         """One chunk of ~``self.chunk`` collisions (to a step end), or to the budget."""

@@ -269,13 +269,21 @@ def md_jobs(config: dict, fig: str) -> list[dict]:
     if not md_enabled(config, fig):
         return []
     md = config["md"][fig]
+    return point_jobs(md["sets"], md.get("seeds", [0]), fig_engines(md))
+
+
+def point_jobs(sets, seeds, engines, with_phi=False) -> list[dict]:
+    """One dict per (engine, set, gamma_dot, branch, seed) of simulation ``sets`` (strings
+    formatted with :func:`fmt`; the set's phi first when ``with_phi``), in the config's order,
+    duplicates dropped."""
     jobs, seen = [], set()
-    for engine in fig_engines(md):
-        for s in md["sets"]:
+    for engine in engines:
+        for s in sets:
             for gd in s.get("gamma_dot", []):
                 for branch in s.get("branches", ["unique"]):
-                    for seed in md.get("seeds", [0]):
-                        job = dict(engine=engine, e1=fmt(s["e1"]), e2=fmt(s["e2"]),
+                    for seed in seeds:
+                        job = dict(phi=fmt(s["phi"])) if with_phi else {}
+                        job.update(engine=engine, e1=fmt(s["e1"]), e2=fmt(s["e2"]),
                                    gamma_dot=fmt(gd), branch=branch, seed=str(int(seed)))
                         k = tuple(job.values())
                         if k not in seen:
@@ -401,15 +409,4 @@ def density_md_jobs(config: dict) -> list[dict]:
     if not config.get("simulate", True) or not density_enabled(config):
         return []
     md = config["density"].get("md") or {}
-    jobs, seen = [], set()
-    for s in md.get("sets", []):
-        for gd in s.get("gamma_dot", []):
-            for branch in s.get("branches", ["unique"]):
-                for seed in md.get("seeds", [0]):
-                    job = dict(phi=fmt(s["phi"]), engine="edmd", e1=fmt(s["e1"]), e2=fmt(s["e2"]),
-                               gamma_dot=fmt(gd), branch=branch, seed=str(int(seed)))
-                    k = tuple(job.values())
-                    if k not in seen:
-                        seen.add(k)
-                        jobs.append(job)
-    return jobs
+    return point_jobs(md.get("sets", []), md.get("seeds", [0]), ["edmd"], with_phi=True)

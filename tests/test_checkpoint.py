@@ -513,3 +513,49 @@ def test_workflow_job_killed_mid_run_resumes_to_the_uninterrupted_result(tmp_pat
         doc["provenance"].pop("created_utc")
     assert_same(a, b)
     assert a["result"]["n_collisions"] == 2000 * 2500
+
+
+# ----------------------------------------------------------------------------- stress-controlled runs
+SIG_MID = 1.236e-3       # the middle branch of (0.80, 0.99) at phi = 0.01 (Grad T* ~ 0.25)
+STRESS = {"edmd": dict(e1=0.8, e2=0.99, sigma=SIG_MID, n_particles=250,
+                       collisions_per_particle=30, seed=4),
+          "dsmc": dict(e1=0.8, e2=0.99, sigma=SIG_MID, n_particles=500,
+                       collisions_per_particle=200, seed=2)}
+
+
+@pytest.mark.parametrize("engine, k", [("edmd", 9), ("dsmc", 5)])
+def test_interrupted_stress_run_resumes_to_the_same_result(tmp_path, monkeypatch, engine, k):
+    """run_stress: the engine, its System (rebuilt at every rate change in the EDMD) and the
+    controller's state come back, so the resumed run's shear-rate history and result are the
+    uninterrupted run's."""
+    import importlib
+    run = importlib.import_module(f"granshear.{engine}").run_stress
+    kw = STRESS[engine]
+    ref = run(**kw)
+    path = tmp_path / "stress.ckpt"
+    interrupt_after(monkeypatch, k)
+    with pytest.raises(Interrupted):
+        run(**kw, checkpoint=path, checkpoint_every=0)
+    assert path.exists()
+    assert 0 < saved_samples(path) < ref.to_dict()["extra"]["n_samples"]
+    monkeypatch.undo()
+    res = run(**kw, checkpoint=path, checkpoint_every=0)
+    assert not path.exists()
+    a, b = flat(ref), flat(res)
+    for d in (a, b):                      # wall-clock: the EDMD's time spent rebuilding
+        for f in ("rebuild_seconds", "rebuild_fraction"):
+            d["extra"].pop(f, None)
+    assert_same(a, b)
+    assert res.extra["control"]["n_updates"] == ref.extra["control"]["n_updates"] > 0
+
+
+def test_stress_checkpoint_of_another_sigma_is_refused(tmp_path, monkeypatch):
+    from granshear.dsmc import run_stress
+    kw = STRESS["dsmc"]
+    path = tmp_path / "stress.ckpt"
+    interrupt_after(monkeypatch, 2)
+    with pytest.raises(Interrupted):
+        run_stress(**kw, checkpoint=path, checkpoint_every=0)
+    monkeypatch.undo()
+    with pytest.raises(ckpt.CheckpointMismatch, match="sigma"):
+        run_stress(**dict(kw, sigma=1.1 * SIG_MID), checkpoint=path, checkpoint_every=0)

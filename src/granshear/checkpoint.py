@@ -379,3 +379,18 @@ def open_run(checkpoint, checkpoint_every, run: dict) -> Checkpoint | None:
     if not isinstance(checkpoint, (str, os.PathLike)) or not str(checkpoint):
         raise ValueError(f"checkpoint must be a file path or None, got {checkpoint!r}")
     return Checkpoint(checkpoint, every, run)
+
+
+def run_resumable(run, *args, path, every, **kw):
+    """``run(*args, **kw)`` continued from the checkpoint ``path`` (written every ``every``
+    seconds; ``every`` None: no checkpoint). For a workflow job, whose result must never mix two
+    runs: a checkpoint that cannot be continued (other settings, another version of the package,
+    damaged) is logged, removed, and the run starts afresh."""
+    if every is None:
+        return run(*args, **kw)
+    try:
+        return run(*args, **kw, checkpoint=path, checkpoint_every=every)
+    except CheckpointError as err:
+        log.warning("%s: discarding it, the run starts afresh", err)
+        os.remove(path)
+        return run(*args, **kw, checkpoint=path, checkpoint_every=every)

@@ -114,8 +114,20 @@ def controlled_stability(e1, e2, T, tau_nu, phi=0.01, chi=1.0):
 
 
 # ============================================================================ the stress controller
+class LoopState:
+    """state()/restore() of a loop object for checkpoints (granshear.checkpoint): every field."""
+
+    def state(self) -> dict:
+        from granshear.checkpoint import capture
+        return capture(self)
+
+    def restore(self, state: dict) -> None:
+        from granshear.checkpoint import apply
+        apply(self, state)
+
+
 @dataclass
-class StressController:
+class StressController(LoopState):
     """Integral feedback of ln γ̇ on the measured shear stress (module docstring).
 
     ``sigma``: the target −P_xy*; ``tau_nu``: τ_c ν (default 2, module docstring); ``max_step``: the largest change of ln γ̇ per update; ``e1, e2, phi``: the law
@@ -183,7 +195,7 @@ class StressController:
 
 # ============================================================================ the ramp
 @dataclass
-class RampProtocol:
+class RampProtocol(LoopState):
     """γ̇(t) of :func:`granshear.dynamics.ramp_profile` after ``t_settle`` at ``gamma_dot_min``,
     applied whenever it has moved by ``step`` in ln γ̇; ends the run when the ramp is over."""
 

@@ -91,6 +91,7 @@ rule run_stress_md:
         phi=PHI,
         n_particles=lambda wc: stress_settings(config)["n_particles"],
         collisions_per_particle=lambda wc: stress_settings(config)["collisions_per_particle"],
+        rel_error=lambda wc: stress_settings(config).get("rel_error"),
     log:
         "results/logs/md/fig2_stress/{engine}/e1_{e1}_e2_{e2}/sigma_{sigma}_s{seed}.log",
     threads: 1

@@ -3,7 +3,7 @@ import importlib
 import os
 import traceback
 
-from granshear.checkpoint import SUFFIX, CheckpointError
+from granshear.checkpoint import SUFFIX, run_resumable
 from granshear.config import job_logging, start_temperature
 from granshear.io import provenance, write_json
 from granshear.simresult import ShearRunResult
@@ -41,20 +41,9 @@ run_shear = importlib.import_module(f"granshear.{w.engine}").run_shear
 
 
 def simulate():
-    kw = dict(n_particles=n_particles, collisions_per_particle=cpp, phi=phi, T_init=T_init,
-              seed=seed, rel_error=rel_error)
-    if ckpt_every is None:
-        return run_shear(e1, e2, gamma_dot, **kw)
-    try:
-        return run_shear(e1, e2, gamma_dot, **kw, checkpoint=ckpt_path,
-                         checkpoint_every=ckpt_every)
-    except CheckpointError as err:
-        # left by a run of other settings or another version of the package (or damaged): it
-        # cannot be continued, and this job's result must not mix with it
-        log.warning("%s: discarding it, the run starts afresh", err)
-        os.remove(ckpt_path)
-        return run_shear(e1, e2, gamma_dot, **kw, checkpoint=ckpt_path,
-                         checkpoint_every=ckpt_every)
+    return run_resumable(run_shear, e1, e2, gamma_dot, path=ckpt_path, every=ckpt_every,
+                         n_particles=n_particles, collisions_per_particle=cpp, phi=phi,
+                         T_init=T_init, seed=seed, rel_error=rel_error)
 
 
 log.info("checkpoint %s every %s s", ckpt_path, ckpt_every)

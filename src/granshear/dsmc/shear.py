@@ -307,6 +307,8 @@ class ControlledRun(ShearRun):
     kernel chunks (the kernel reads the rate at every call); the chunks are cut to the
     controller's interval (``control.chunk_time``), and the rate of every sample is recorded."""
 
+    _NOT_STATE = ShearRun._NOT_STATE + ("control",)   # the controller saves itself
+
     def __init__(self, *args, control=None, **kw):
         super().__init__(*args, **kw)
         self.control = control
@@ -379,7 +381,8 @@ def _setup(who, e1, e2, gamma_dot, n_particles, collisions_per_particle, phi, T_
 
 
 def run_stress(e1, e2, sigma, *, n_particles, collisions_per_particle, phi=0.01, T_init=None,
-               seed=0, rel_error=None, **extra):
+               seed=0, rel_error=None, checkpoint=None, checkpoint_every=ckpt.DEFAULT_EVERY,
+               **extra):
     """DSMC at an imposed shear stress: the shear rate follows the feedback of
     :class:`granshear.control.StressController` (updated between kernel chunks cut to its
     interval) so that −P_xy* holds at ``sigma``.
@@ -400,11 +403,17 @@ def run_stress(e1, e2, sigma, *, n_particles, collisions_per_particle, phi=0.01,
                                           extra.pop("gamma_dot_init", None))
     ctrl = control.StressController(sigma, law.e1, law.e2, phi_c,
                                     tau_nu=extra.pop("tau_nu", 2.0))
+    cp = ckpt.open_run(checkpoint, checkpoint_every, dict(
+        engine="dsmc", function="run_stress", e1=law.e1, e2=law.e2, sigma=ctrl.sigma,
+        tau_nu=ctrl.tau_nu, gamma_dot_init=gd0, n_particles=n_particles,
+        collisions_per_particle=collisions_per_particle, phi=phi_c, T_init=T_init, seed=seed,
+        rel_error=rel_error,
+        options={k: v for k, v in extra.items() if k not in ("log_every", "progress_desc")}))
     law, sysm, init_P, init, flags, chi = _setup("stress", e1, e2, gd0, n_particles,
                                                  collisions_per_particle, phi, T_init, seed, extra)
     run = ControlledRun(sysm, law, gd0, phi_c, seed, T_init, None, init_P, init, flags,
                         extra.get("keep_trace", False), control=ctrl)
-    res = drive.run(run, rel_error, ctrl)
+    res = drive.run(run, rel_error, ctrl, checkpoint=cp)
     a = run.analyse([])
     return control.as_stress_result(res, a, ctrl, run.gd_series(), phi_c, chi)
 

@@ -555,6 +555,8 @@ class ControlledRun(ShearRun):
     samples (``set_shear_rate`` rebuilds the System, :func:`rebuilt_at_rate`); records the rate
     of every sample and the time the rebuilds took."""
 
+    _NOT_STATE = ShearRun._NOT_STATE + ("control",)   # the controller saves itself
+
     def __init__(self, *args, control=None, **kw):
         super().__init__(*args, **kw)
         self.control = control
@@ -622,7 +624,8 @@ _STRESS_EXTRA = ("tau_nu", "gamma_dot_init", "control_every")
 
 
 def run_stress(e1, e2, sigma, *, n_particles, collisions_per_particle, phi=0.01, T_init=None,
-               seed=0, rel_error=None, **extra):
+               seed=0, rel_error=None, checkpoint=None, checkpoint_every=ckpt.DEFAULT_EVERY,
+               **extra):
     """EDMD at an imposed shear stress: the Lees–Edwards rate follows the feedback of
     :class:`granshear.control.StressController` so that −P_xy* holds at ``sigma``.
 
@@ -631,7 +634,8 @@ def run_stress(e1, e2, sigma, *, n_particles, collisions_per_particle, phi=0.01,
     Grad's steady rate at T_init, i.e. on T_init's branch). Further keywords: tau_nu (the
     controller's time constant in units of 1/ν, default 2), gamma_dot_init, control_every (the
     fewest collisions per particle between two rate changes, default 1: each change rebuilds the
-    System, :func:`rebuilt_at_rate`), and run_shear's.
+    System, :func:`rebuilt_at_rate`), and run_shear's. ``checkpoint``, ``checkpoint_every`` as
+    for :func:`run_shear` (the controller's state is saved with the run's).
     Returns a :class:`granshear.control.StressRunResult`: ``gamma_dot`` and ``gamma_dot_err``
     the steady mean and error of the controlled rate, ``eta`` the mean of −P_xy/γ̇ per sample,
     extra["grad_at_sigma"] Grad's state at this stress with measured/theory ratios.
@@ -643,7 +647,8 @@ def run_stress(e1, e2, sigma, *, n_particles, collisions_per_particle, phi=0.01,
     phi = drive.check_range("phi", phi, 0.0, 0.3)
     T_init, gd0, _ = control.stress_start(law, sigma, phi, T_init, extra.pop("gamma_dot_init",
                                                                           None))
-    ctrl = control.StressController(sigma, law.e1, law.e2, phi, tau_nu=extra.pop("tau_nu", 2.0))
+    tau_nu = extra.pop("tau_nu", 2.0)
+    ctrl = control.StressController(sigma, law.e1, law.e2, phi, tau_nu=tau_nu)
     law, N, cpp, phi, gd0, T_init, seed, budget = check_args(
         e1, e2, gd0, n_particles, collisions_per_particle, phi, T_init, seed)
     extra.setdefault("progress_desc", f"edmd stress e=({law.e1:g},{law.e2:g}) sigma={sigma:g} "
@@ -652,8 +657,13 @@ def run_stress(e1, e2, sigma, *, n_particles, collisions_per_particle, phi=0.01,
                                       1e6)
     opt = run_options(extra, N, T_init, phi)
     opt["control_every"] = control_every
+    cp = ckpt.open_run(checkpoint, checkpoint_every, dict(
+        engine="edmd", function="run_stress", e1=law.e1, e2=law.e2, sigma=ctrl.sigma,
+        tau_nu=ctrl.tau_nu, gamma_dot_init=gd0, n_particles=N, collisions_per_particle=cpp,
+        phi=phi, T_init=T_init, seed=seed, rel_error=rel_error,
+        options={k: v for k, v in opt.items() if k not in ("log_every", "progress_desc")}))
     engine = ControlledRun(law, N, cpp, phi, gd0, T_init, None, seed, budget, opt, control=ctrl)
-    res = drive.run(engine, rel_error, ctrl)
+    res = drive.run(engine, rel_error, ctrl, checkpoint=cp)
     an = engine.analyse([]) if engine.n_samples >= engine.min_samples else None
     return control.as_stress_result(res, an, ctrl, engine.gd[:engine.n_samples], phi,
                                     chi_cs(phi))

@@ -264,7 +264,10 @@ def test_time_limit_kill_is_retried_with_twice_the_time(slurm_run, jobcomp):
         first = md[0]
         assert first["TimeLimit"] == "1", (info, first)
         if first["JobState"] == "COMPLETED" and attempt_set == 0:
-            cpp = round(cpp * TARGET_S / max(_seconds(first), 1.0), -2)  # too short: not killed
+            # too short, not killed: resize from this very job (its simulation's own wall time
+            # and the rest of its SLURM run time), measured under the conditions of the retry
+            sim_s = json.loads((wd / target).read_text())["result"]["wall_seconds"]
+            cpp = round(cpp * (TARGET_S - (_seconds(first) - sim_s)) / sim_s, -2)
             continue
         assert first["JobState"] == "TIMEOUT", (info, first)
         assert len(md) == 2, (info, md)

@@ -239,9 +239,12 @@ def test_time_limit_kill_is_retried_with_twice_the_time(slurm_run, jobcomp):
 
     # Sized from local timings; should the SLURM job still come out shorter than its first
     # limit (not killed) or longer than twice it, the size is corrected from the SLURM run time
-    # just seen and the point is run once more under a new seed (new result file). Whatever the
+    # just seen and the point is run again under a new seed (new result file), at most three
+    # times in all (a shared VM's speed can change several-fold within minutes). Whatever the
     # size, the retry must have asked for 2 minutes.
-    for attempt_set, seed in enumerate(("7", "8")):
+    seeds = ("7", "8", "9")
+    for attempt_set, seed in enumerate(seeds):
+        last = attempt_set == len(seeds) - 1
         point = {**POINT, "seed": seed}
         (wd / "timeout.yaml").write_text(yaml.safe_dump({"md": {"fig1": {
             "n_particles": N_PARTICLES, "collisions_per_particle": float(cpp),
@@ -263,7 +266,7 @@ def test_time_limit_kill_is_retried_with_twice_the_time(slurm_run, jobcomp):
         assert [x["JobId"] for x in md] == sorted(s["submitted"], key=int), (info, md)
         first = md[0]
         assert first["TimeLimit"] == "1", (info, first)
-        if first["JobState"] == "COMPLETED" and attempt_set == 0:
+        if first["JobState"] == "COMPLETED" and not last:
             # too short, not killed: resize from this very job (its simulation's own wall time
             # and the rest of its SLURM run time), measured under the conditions of the retry
             sim_s = json.loads((wd / target).read_text())["result"]["wall_seconds"]
@@ -273,7 +276,7 @@ def test_time_limit_kill_is_retried_with_twice_the_time(slurm_run, jobcomp):
         assert len(md) == 2, (info, md)
         second = md[1]
         assert second["TimeLimit"] == "2", (info, second)  # runtime_min * attempt
-        if second["JobState"] == "TIMEOUT" and attempt_set == 0:
+        if second["JobState"] == "TIMEOUT" and not last:
             cpp = round(cpp * 0.75, -2)  # too long even for 2 minutes
             continue
         assert second["JobState"] == "COMPLETED", (info, second)

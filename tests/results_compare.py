@@ -35,6 +35,8 @@ def copy_workflow(dest: Path) -> Path:
     """A copy of the workflow and configs in ``dest``, so runs never touch the repository's
     results/."""
     dest.mkdir(parents=True, exist_ok=True)
+    shutil.copy2(ROOT / "Snakefile", dest / "Snakefile")
+    shutil.copytree(ROOT / "profiles", dest / "profiles")      # the default workflow profile
     shutil.copytree(ROOT / "workflow", dest / "workflow")
     shutil.copytree(ROOT / "config", dest / "config")
     return dest

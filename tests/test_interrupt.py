@@ -35,9 +35,10 @@ from results_compare import (SNAKEMAKE, compare_results, copy_workflow, numba_ca
 pytestmark = [pytest.mark.slow,
               pytest.mark.skipif(not Path(SNAKEMAKE).exists(), reason="snakemake not in the venv")]
 
-# config/ci.yaml with fewer theory curves and no engine comparison: 5 EDMD runs (one warm-up),
-# 7 theory jobs, 4 figures
-SMALL = {"md": {"compare": {"sets": []}}, "fig3": {"e1": [0.85]}}
+# config/ci.yaml with fewer theory curves, no engine comparison, no stress-controlled and no
+# finite-density runs: 5 EDMD runs (one warm-up), the theory jobs, the figures
+SMALL = {"md": {"compare": {"sets": []}, "fig2": {"stress": []}}, "fig3": {"e1": [0.85]},
+         "density": {"md": {"sets": []}}}
 RUN_TIMEOUT = 1800  # a guard against a hang only: a run takes ~1 min on an idle 2-core machine
 
 

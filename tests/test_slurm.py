@@ -34,7 +34,6 @@ from results_compare import (ROOT, SNAKEMAKE, compare_results, copy_workflow, nu
                              result_files, run)
 
 PARTITION = os.environ.get("SLURM_PARTITION", "local")
-LOCAL_RULES = {"all", "join_md", "fig1", "fig2", "fig3", "fig4", "fig_compare"}
 RUN_TIMEOUT = 1800  # a guard against a hang only
 
 
@@ -152,21 +151,46 @@ def local_results(tmp_path_factory):
     return wd / "results"
 
 
+def planned_jobs(wd) -> tuple[list[str], set[str]]:
+    """What the CI grid should submit, from a local dry run of the same workflow (no profile):
+    every job of a rule that is not local, the members of the profile's groups as one group job
+    each; and the set of local rules that run (the Snakefile's ``localrules``)."""
+    r = run([SNAKEMAKE, "-n", "--workflow-profile", "none", "--configfile", "config/ci.yaml",
+             "--config", f"numba_cache_dir={numba_cache_dir()}"], cwd=wd, timeout=600, env=env())
+    out = r.stdout + r.stderr
+    assert r.returncode == 0, out[-3000:]
+    counts = {}
+    block = out[out.index("Job stats:"):]
+    for line in block.splitlines()[3:]:
+        parts = line.split()
+        if not parts or parts[0] == "total":
+            break
+        counts[parts[0]] = int(parts[1])
+    # the Snakefile's localrules (joins and plots run in Snakemake's own process)
+    m = re.search(r"^localrules:\n((?:[ \t]+\w+,?[ \t]*\n)+)", (wd / "Snakefile").read_text(), re.M)
+    assert m, "no localrules block in the Snakefile"
+    local = set(re.findall(r"\w+", m.group(1))) & set(counts)
+    profile = yaml.safe_load((ROOT / "workflow" / "profiles" / "slurm" / "config.yaml").read_text())
+    groups = profile.get("groups") or {}
+    remote, grouped = [], set()
+    for rule, n in counts.items():
+        if rule in local:
+            continue
+        if rule in groups:
+            grouped.add(groups[rule])
+        else:
+            remote += [rule] * n
+    return sorted(remote + ["group:" + g for g in grouped]), local
+
+
 def test_every_job_goes_through_sbatch(slurm_run):
     wd, s, recs = slurm_run
-    ci = yaml.safe_load((ROOT / "config" / "ci.yaml").read_text())
-    cfg = yaml.safe_load((ROOT / "config" / "config.yaml").read_text())
-    from snakemake.utils import update_config
-
-    update_config(cfg, ci)
-    n_md = sum(len(gcfg.md_jobs(cfg, f)) for f in gcfg.MD_FIGURES)
-    # one SLURM job per simulation and per engine's JIT warm-up, one for all theory jobs (group)
-    expected = sorted(["run_md"] * n_md + ["warmup_numba"] * len(gcfg.md_engines(cfg))
-                      + ["group:theory"])
+    # one SLURM job per simulation, warm-up and theory job, one for each group (the theory jobs)
+    expected, local = planned_jobs(wd)
+    assert "run_md" in expected and "group:theory" in expected, expected
     assert sorted(s["remote"]) == expected, s
-    assert not set(s["remote"]) & LOCAL_RULES
-    assert sorted(set(s["local"])) == sorted(LOCAL_RULES - ({"fig_compare"} if not
-                                             gcfg.md_enabled(cfg, "compare") else set()))
+    assert not set(s["remote"]) & local
+    assert sorted(set(s["local"])) == sorted(local)
     # what Snakemake submitted is what SLURM ran, all of it completed in the partition asked for
     assert len(s["submitted"]) == len(expected) == len(set(s["submitted"]))
     assert sorted(r["JobId"] for r in recs) == sorted(s["submitted"]), recs

@@ -1,6 +1,6 @@
 """Workflow configuration: validation with readable messages, grids, job lists, MD start states.
 
-The Snakemake workflow (``workflow/Snakefile``) reads ``config/config.yaml`` (or a file given with
+The Snakemake workflow (``Snakefile``) reads ``config/config.yaml`` (or a file given with
 ``--configfile``), checks it with :func:`check_config` against ``config/schema.yaml`` and then
 builds its job lists with the helpers here, so the same code is testable without Snakemake.
 

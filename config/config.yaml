@@ -49,8 +49,8 @@ scurve:                   # supplementary figure (theory): branch stability and 
 # Simulations overlaid on Figs. 1 and 2. One job per (engine, e1, e2, gamma_dot*, branch, seed).
 # branches: 'unique' starts from Grad's single steady state; 'lower'/'upper' start from the lowest /
 # highest theoretical root (outside the window: from the e1 / e2 Bagnold temperature) to look for
-# hysteresis. Sizes: the whole default run takes ~15 min on 2 cores with every MD error bar
-# below 2 % (README); cheaper/more precise settings: config/presets/, docs/speed_accuracy.md.
+# hysteresis. Sizes: every run goes on until T* and eta* are known to rel_error (1 %) or its cap;
+# the whole default run takes ~11 min on 2 cores (README); other accuracies: config/presets/.
 md:
   fig1:
     engine: edmd

@@ -376,8 +376,8 @@ def _child(engine, kw, path, every, out):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("engine, kw", [
-    ("edmd", dict(EDMD, n_particles=500, collisions_per_particle=300)),
-    ("dsmc", dict(DSMC, n_particles=2000, collisions_per_particle=3000)),
+    ("edmd", dict(EDMD, n_particles=500, collisions_per_particle=3000)),
+    ("dsmc", dict(DSMC, n_particles=2000, collisions_per_particle=10000)),
 ])
 def test_sigkill_after_first_checkpoint_then_resume(tmp_path, engine, kw):
     """A real process, killed with SIGKILL once its first checkpoint is on disk, started again:
@@ -462,7 +462,8 @@ def test_workflow_job_killed_mid_run_resumes_to_the_uninterrupted_result(tmp_pat
     if not snakemake.exists():
         pytest.skip("snakemake not in the venv")
     cfg = {"md": {"checkpoint_every_s": 1.0,
-                  "fig1": {"engine": "dsmc", "n_particles": 2000, "collisions_per_particle": 2500,
+                  "fig1": {"engine": "dsmc", "n_particles": 2000, "collisions_per_particle": 20000,
+                           "rel_error": None,      # a fixed-length run: long enough to be killed
                            "sets": [{"e1": 0.99, "e2": 0.8, "branches": ["unique"],
                                      "gamma_dot": [0.01]}]}},
            "numba_cache_dir": str(tmp_path / "numba")}
@@ -512,7 +513,7 @@ def test_workflow_job_killed_mid_run_resumes_to_the_uninterrupted_result(tmp_pat
         doc["provenance"].pop("argv")            # the job script's temporary file name
         doc["provenance"].pop("created_utc")
     assert_same(a, b)
-    assert a["result"]["n_collisions"] == 2000 * 2500
+    assert a["result"]["n_collisions"] == 2000 * 20000
 
 
 # ----------------------------------------------------------------------------- stress-controlled runs

@@ -211,6 +211,7 @@ def test_workflow_passes_rel_error_and_caps_the_run(tmp_path):
     snakemake = Path(sys.executable).with_name("snakemake")
     if not snakemake.exists():
         pytest.skip("snakemake not in the venv")
+    shutil.copy2(root / "Snakefile", tmp_path / "Snakefile")
     shutil.copytree(root / "workflow", tmp_path / "workflow")
     shutil.copytree(root / "config", tmp_path / "config")
     (tmp_path / "rel.yaml").write_text(yaml.safe_dump({"md": {"fig1": {

@@ -173,3 +173,18 @@ def test_timing_record_header():
     assert m["pinned_to"] is None or set(m["pinned_to"]) <= set(range(os.cpu_count()))
     assert m["numpy"] == np.__version__ and m["cpu"] == io.cpu_model()
     assert set(rec) == {"command", "machine", "git", "created_utc"} and "commit" in rec["git"]
+
+
+def test_table_row_orders_columns_and_fills_gaps():
+    from granshear.simresult import ShearRunResult, table_row
+    r = ShearRunResult(engine="edmd", e1=0.8, e2=0.99, gamma_dot=0.02, phi=0.01, n_particles=500,
+                       seed=3, T_init=1.0, T=0.5, T_err=0.01, steady=True, homogeneous=True,
+                       flags=["a", "b"], n_collisions=7, wall_seconds=1.5).to_dict()
+    del r["eta_err"]                      # an older result file without a field
+    row = table_row(r, ("T", "T_err", "eta_err", "gamma_dot_err"), engine="edmd", seed=3)
+    assert list(row) == ["engine", "seed", "T_star", "T_star_err", "eta_star_err",
+                         "gamma_dot_err", "steady", "homogeneous", "flags", "n_collisions",
+                         "wall_seconds"]
+    assert row["T_star"] == 0.5 and row["flags"] == "a;b"
+    # a field the result lacks (rate-controlled runs have no gamma_dot_err) is left empty
+    assert row["eta_star_err"] is None and row["gamma_dot_err"] is None

@@ -51,3 +51,29 @@ class ShearRunResult:
 
     def to_dict(self) -> dict:
         return asdict(self)
+
+
+# result field -> column of the workflow's tables (reduced quantities carry the suffix _star)
+TABLE_COLUMNS = {"T": "T_star", "T_err": "T_star_err", "dT": "dT_star", "dT_err": "dT_star_err",
+                 "eta": "eta_star", "eta_err": "eta_star_err", "P_xy": "P_xy_star",
+                 "P_xy_err": "P_xy_star_err", "P_yy_minus_P_zz": "P_yy_minus_P_zz_star",
+                 "P_yy_minus_P_zz_err": "P_yy_minus_P_zz_star_err",
+                 "collision_frequency": "collision_frequency_star",
+                 "collision_frequency_err": "collision_frequency_star_err",
+                 "fraction_above": "fraction_above", "fraction_above_err": "fraction_above_err",
+                 "zeta": "zeta_star", "zeta_err": "zeta_star_err",
+                 "gamma_dot_err": "gamma_dot_err"}
+
+
+def table_row(result: dict, fields, **first) -> dict:
+    """One row of a results table from a run's ``result`` dict (:meth:`ShearRunResult.to_dict`).
+
+    ``first``: the identifying columns, in order; ``fields``: the result fields to tabulate (keys
+    of :data:`TABLE_COLUMNS`; a field the run lacks gives None); then the run's diagnostics.
+    """
+    row = dict(first)
+    row.update({TABLE_COLUMNS[k]: result.get(k) for k in fields})
+    row.update({"steady": result["steady"], "homogeneous": result["homogeneous"],
+                "flags": ";".join(result.get("flags") or []),
+                "n_collisions": result["n_collisions"], "wall_seconds": result["wall_seconds"]})
+    return row

@@ -11,11 +11,10 @@ import pandas as pd
 from granshear import sshape
 from granshear.config import job_logging
 from granshear.io import provenance, write_table
+from granshear.simresult import table_row
 
 log = job_logging(snakemake.log[0])
-COLUMNS = {"T": "T_star", "T_err": "T_star_err", "eta": "eta_star", "eta_err": "eta_star_err",
-           "P_xy": "P_xy_star", "P_xy_err": "P_xy_star_err", "dT": "dT_star",
-           "dT_err": "dT_star_err", "gamma_dot_err": "gamma_dot_err"}
+FIELDS = ("T", "T_err", "eta", "eta_err", "P_xy", "P_xy_err", "dT", "dT_err", "gamma_dot_err")
 rows = []
 for path in snakemake.input:
     with open(path) as fh:
@@ -25,14 +24,11 @@ for path in snakemake.input:
     T0 = p["T_init"]
     branch = ("unique" if len(folds) != 2 else
               "lower" if T0 < folds[0] else "upper" if T0 > folds[1] else "middle")
-    row = {"engine": r["engine"], "e1": r["e1"], "e2": r["e2"], "phi": r["phi"],
-           "sigma_star": p["sigma"], "gamma_dot_star": r["gamma_dot"], "branch": branch,
-           "seed": r["seed"], "n_particles": r["n_particles"],
-           "collisions_per_particle": p["collisions_per_particle"], "T_init_star": T0}
-    row.update({col: r.get(key) for key, col in COLUMNS.items()})
-    row.update({"steady": r["steady"], "homogeneous": r["homogeneous"],
-                "flags": ";".join(r.get("flags") or []), "n_collisions": r["n_collisions"],
-                "wall_seconds": r["wall_seconds"], "result_file": path})
+    row = table_row(r, FIELDS, engine=r["engine"], e1=r["e1"], e2=r["e2"], phi=r["phi"],
+                    sigma_star=p["sigma"], gamma_dot_star=r["gamma_dot"], branch=branch,
+                    seed=r["seed"], n_particles=r["n_particles"],
+                    collisions_per_particle=p["collisions_per_particle"], T_init_star=T0)
+    row["result_file"] = path
     rows.append(row)
 df = pd.DataFrame(rows)
 log.info("%d stress-controlled runs", len(df))

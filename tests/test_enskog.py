@@ -1,7 +1,9 @@
 """Enskog–Grad theory of the uniformly sheared step-restitution gas (granshear.enskog).
 
 Checked against: the dilute theory (φ → 0), Enskog's viscosity and equation of state of elastic
-hard spheres (published closed forms), an independent Monte Carlo of colliding pairs for every
+hard spheres (published closed forms), Lutsko's published moment solution of the Enskog equation
+for inelastic hard spheres at constant e (PRE 70, 061101 (2004), evaluated by
+tests/lutsko_usf.py), an independent Monte Carlo of colliding pairs for every
 collisional moment, the exact energy identity, quadrature convergence, and the extremes.
 """
 import warnings
@@ -77,6 +79,49 @@ def test_elastic_limit_is_enskogs_viscosity_and_pressure(phi):
                                                                  * (1 + 12 / np.pi) * y * y)
     assert float(st.eta_collisional[0] / st.eta[0]) == pytest.approx(share, rel=1e-6)
 
+
+
+# Inelastic, finite density: J. F. Lutsko, Phys. Rev. E 70, 061101 (2004), moment solutions of
+# the Enskog equation for uniform shear flow with the shift of the partners' mean velocities kept
+# to all orders (w = σ q̂·a·q̂ inside the closed forms F0, F1 of his Eq. (37)). tests/lutsko_usf.py
+# evaluates his Eqs. (25), (38), (41) for one component, independently of granshear.enskog. His
+# simple moment expansion (SME, Grad's distribution, collision integrals to first order in the
+# anisotropy, Eqs. (28)–(29)) is the approximation of granshear.enskog at constant e: the two must
+# agree to quadrature precision.
+@pytest.mark.parametrize("alpha,phi", [(0.9, 0.05), (0.9, 0.3), (0.7, 0.2), (0.5, 0.1),
+                                       (0.5, 0.3)])
+def test_constant_e_is_lutskos_grad_solution_of_the_enskog_equation(alpha, phi):
+    from lutsko_usf import steady_state as lutsko
+
+    ref = lutsko(alpha, phi, linear=True)
+    st = en.steady_state(alpha, alpha, np.array([1.0]), phi=phi)   # T = 1: a* = γ̇
+    n = ref["n"]
+    assert float(st.gamma_dot[0]) == pytest.approx(ref["astar"], rel=1e-8)
+    assert float(st.eta[0]) == pytest.approx(ref["eta"], rel=1e-8)
+    assert float(st.eta_kinetic[0]) == pytest.approx(ref["eta_k"], rel=1e-8)
+    assert float(st.eta_collisional[0]) == pytest.approx(ref["eta_c"], rel=1e-7)
+    assert float(st.pressure[0]) / n == pytest.approx(ref["p"], rel=1e-9)
+    PK = ref["PK"]
+    assert float(st.dT[0]) == pytest.approx(PK[0, 0] - PK[1, 1], rel=1e-7)
+    assert float(st.P_yy_minus_P_zz_kinetic[0]) / n == pytest.approx(PK[1, 1] - PK[2, 2],
+                                                                      rel=1e-5, abs=1e-10)
+    P = PK + ref["PV"]
+    assert float(st.P_yy_minus_P_zz[0]) / n == pytest.approx(P[1, 1] - P[2, 2], rel=1e-5)
+
+
+def test_lutskos_gaussian_closure_differs_from_grad_at_second_order():
+    """Lutsko's generalized moment expansion (the full anisotropic Gaussian, his GME) and Grad's
+    solution differ only by terms of second order in the anisotropy A = P^K/nT − I: the relative
+    difference of a* divided by A_xy² tends to a constant as α → 1 (it would blow up if the two
+    differed at first order)."""
+    from lutsko_usf import steady_state as lutsko
+
+    r = []
+    for alpha in (0.98, 0.995):
+        g, s = lutsko(alpha, 0.2, linear=False), lutsko(alpha, 0.2, linear=True)
+        r.append((g["astar"] / s["astar"] - 1) / s["A"][0, 1] ** 2)
+    assert r[0] > 0 and r[1] > 0
+    assert r[1] == pytest.approx(r[0], rel=0.02)
 
 # ----------------------------------------------------------------------------- the moments
 def _mc_moments(e1, e2, T, g, pi, phi, n_samples, seed):

@@ -50,6 +50,9 @@ POINTS = [
     (0.8, 0.99, 0.05, 0.064, "unique"),
     (0.8, 0.99, 0.05, 0.083, "unique"),
     (0.7, 0.7, 0.2, 0.4389, "unique"),
+    # phi = 0.3: Enskog window 0.3191-0.3432, mid-window from both branches
+    (0.8, 0.99, 0.3, 0.331, "lower"),
+    (0.8, 0.99, 0.3, 0.331, "upper"),
 ]
 
 
@@ -120,20 +123,29 @@ def run_point(p, N, cpp_const, cpp_step, seed):
     return row
 
 
-def speed(N, cpp, pairs):
-    """φ = 0.3 against φ = 0.01 (constant e = 0.9, T* ≈ 0.1 start), alternately."""
+def speed(N, cpp, pairs, cells=()):
+    """φ = 0.3 (run_shear's default cells, then each target cell side of ``cells``) against
+    φ = 0.01 (constant e = 0.9, T* ≈ 0.1 start), alternately, ``pairs`` rounds."""
+    configs = [(0.01, 0.0133, None), (0.3, 0.2957, None)] + [(0.3, 0.2957, c) for c in cells]
     out = []
     for k in range(pairs):
-        for phi, gd in ((0.01, 0.0133), (0.3, 0.2957)):
+        for phi, gd, cell in configs:
+            kw = {} if cell is None else {"cell_size": cell}
             r = run_shear(0.9, 0.9, gd, n_particles=N, collisions_per_particle=cpp, phi=phi,
-                          T_init=0.1, seed=100 + k)
-            out.append(dict(pair=k, phi=phi, collisions_per_second=r.extra["collisions_per_second"],
+                          T_init=0.1, seed=100 + k, **kw)
+            out.append(dict(pair=k, phi=phi, cell_size=cell,
+                            collisions_per_second=r.extra["collisions_per_second"],
                             events_per_collision=r.extra["events_per_collision"],
                             n_cells_per_side=r.extra["n_cells_per_side"],
-                            cell_side=r.extra["cell_side"], box_L=r.extra["box_L"]))
-    ratios = [out[2 * k + 1]["collisions_per_second"] / out[2 * k]["collisions_per_second"]
-              for k in range(pairs)]
-    return dict(runs=out, ratio_phi03_over_phi001=ratios)
+                            cell_side=r.extra["cell_side"], box_L=r.extra["box_L"],
+                            T=r.T, T_err=r.T_err, eta=r.eta, eta_err=r.eta_err))
+    m = len(configs)
+    ratios = {f"phi={c[0]}, cell_size={c[2]}": [out[m * k + j]["collisions_per_second"]
+                                                 / out[m * k]["collisions_per_second"]
+                                                 for k in range(pairs)]
+              for j, c in enumerate(configs) if j > 0}
+    return dict(runs=out, ratio_over_phi001=ratios,
+                ratio_phi03_over_phi001=ratios["phi=0.3, cell_size=None"])
 
 
 def fmt_row(r):
@@ -158,6 +170,12 @@ def main(argv=None):
     ap.add_argument("--cpp-step", type=float, default=3000)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--no-speed", action="store_true")
+    ap.add_argument("--speed-only", action="store_true", help="only the speed section")
+    ap.add_argument("--speed-cells", type=float, nargs="*", default=[],
+                    help="extra target cell sides (in d) timed at phi = 0.3")
+    ap.add_argument("--speed-cpp", type=float, default=200,
+                    help="collisions per particle of each speed run")
+    ap.add_argument("--speed-pairs", type=int, default=2, help="rounds of the speed section")
     ap.add_argument("--only", type=str, default=None, help="comma list of point indices")
     ap.add_argument("--out", type=Path, default=HERE / "out" / "density_md.json")
     ap.add_argument("--report", type=Path, nargs="+", default=None,
@@ -180,21 +198,25 @@ def main(argv=None):
     if a.quick:
         N, cc, cs, pts = 250, 20, 20, POINTS[:1] + POINTS[4:5]
     params = dict(n_particles=N, cpp_const=cc, cpp_step=cs, seed=a.seed, points=pts,
+                  speed_cells=a.speed_cells, speed_cpp=a.speed_cpp, speed_pairs=a.speed_pairs,
                   command=" ".join(sys.argv))
     rows = []
     doc = {"params": params, "rows": rows}
-    for p in pts:
+    for p in ([] if a.speed_only else pts):
         rows.append(run_point(p, N, cc, cs, a.seed))
         print(fmt_row(rows[-1]), flush=True)
         doc["provenance"] = provenance(params, seed=a.seed)
         write_json(a.out, doc)
     if not a.no_speed:
-        sp = speed(N, 20 if a.quick else 200, 1 if a.quick else 2)
+        sp = speed(N, 20 if a.quick else a.speed_cpp, 1 if a.quick else a.speed_pairs,
+                   a.speed_cells)
         doc["speed"] = sp
-        print("speed phi=0.3 / phi=0.01 (N=%d, e=0.9):" % N,
-              ", ".join(f"{x:.3f}" for x in sp["ratio_phi03_over_phi001"]), flush=True)
+        for key, x in sp["ratio_over_phi001"].items():
+            print(f"speed {key} / phi=0.01 (N={N}, e=0.9):", ", ".join(f"{v:.3f}" for v in x),
+                  flush=True)
         for r in sp["runs"]:
-            print(f"  phi={r['phi']}: {r['collisions_per_second']:.3g} coll/s, "
+            print(f"  phi={r['phi']} cell_size={r['cell_size']}: "
+                  f"{r['collisions_per_second']:.3g} coll/s, "
                   f"{r['events_per_collision']:.2f} events/coll, cells {r['n_cells_per_side']}^3 "
                   f"of {r['cell_side']:.2f} d, L={r['box_L']:.2f}")
         doc["provenance"] = provenance(params, seed=a.seed)

@@ -59,6 +59,7 @@ def density_indices(pos, L, phi, cell=4.0):
     for k, name in enumerate("xyz"):
         c = np.bincount(np.minimum((p[:, k] / L * nb).astype(int), nb - 1), minlength=nb)
         out[f"index_{name}"] = float(np.var(c) / (np.mean(c) * s0))
+        out[f"amplitude_{name}"] = float(np.max(np.abs(c / np.mean(c) - 1.0)))
     nc = max(2, int(round(L / cell)))
     idx = np.minimum((p / L * nc).astype(int), nc - 1)
     flat = (idx[:, 0] * nc + idx[:, 1]) * nc + idx[:, 2]
@@ -87,7 +88,8 @@ class Snapshots:
         out = {"n_snapshots": len(self.rows)}
         if not self.rows:
             return out
-        for k in ("index_x", "index_y", "index_z", "index_cells"):
+        for k in ("index_x", "index_y", "index_z", "index_cells", "amplitude_x", "amplitude_y",
+                  "amplitude_z"):
             v = np.array([r[k] for r in self.rows])
             out[k] = float(v.mean())
             out[k + "_err"] = float(v.std(ddof=1) / math.sqrt(len(v))) if len(v) > 1 else math.nan
@@ -102,7 +104,7 @@ def one(e, phi, N, cpp, seed):
     gd = float(en.steady_state(e, e, np.array([T0]), phi=phi).gamma_dot[0])
     law, N, cpp, phi, gd, T0, seed, budget = es.check_args(e, e, gd, N, cpp, phi, T0, seed)
     T_init, T_grad = es.start_temperature(law, gd, phi, T0)
-    opt = es.run_options({"log_every": 60.0}, N, T_init, phi)
+    opt = es.run_options({"log_every": 60.0, "keep_series": True}, N, T_init, phi)
     engine = es.ShearRun(law, N, cpp, phi, gd, T_init, T_grad, seed, budget, opt)
     snaps = Snapshots(engine.sys.L, phi, budget)
     t0 = time.perf_counter()
@@ -119,6 +121,14 @@ def one(e, phi, N, cpp, seed):
                n_cells_per_side=ex.get("n_cells_per_side"), cell_side=ex.get("cell_side"),
                n_profile_bins=opt["n_bins"], profile=prof)
     row.update(snaps.summary())
+    series = ex.pop("series", None)
+    if series is not None:          # T per sample, thinned to ~100 points, and the sample length
+        T = np.asarray(series["T"])
+        row["T_series"] = T[::max(1, T.size // 100)].tolist()
+        row["T_series_stride_samples"] = max(1, T.size // 100)
+        row["sample_dt"] = opt["sample_dt"]
+        row["snapshot_amplitude_z"] = [r["amplitude_z"] for r in snaps.rows]
+        row["snapshot_index_cells"] = [r["index_cells"] for r in snaps.rows]
     if r.T > 0 and math.isfinite(r.T):
         s = en.steady_state(e, e, np.array([r.T]), phi=phi)
         # constant e: gamma_dot ∝ √T on the Enskog curve, so T_E = T_MD (γ̇_MD/γ̇_E(T_MD))²
@@ -138,7 +148,8 @@ def fmt(r):
             f"|ρ/ρ̄−1| ≤ {np.max(np.abs(np.asarray(r['profile'].get('density', [1.0])) - 1)):.3f}) | "
             f"idx x {r.get('index_x', math.nan):.2f} y {r.get('index_y', math.nan):.2f} "
             f"z {r.get('index_z', math.nan):.2f} cells {r.get('index_cells', math.nan):.2f} "
-            f"({r['n_snapshots']} snapshots) | strain {r['strain']:.0f} "
+            f"({r['n_snapshots']} snapshots; slab |ρ/ρ̄−1| x {r.get('amplitude_x', math.nan):.2f} "
+            f"y {r.get('amplitude_y', math.nan):.2f} z {r.get('amplitude_z', math.nan):.2f}) | strain {r['strain']:.0f} "
             f"{r['collisions_per_second']:.3g}/s {r['wall_seconds']:.0f} s | {r['flags']}")
 
 
@@ -148,9 +159,13 @@ def main(argv=None):
     ap.add_argument("--cpp", type=float, default=300, help="collisions per particle per run")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--only", type=str, default=None, help="comma list of RUNS indices")
+    ap.add_argument("--runs", type=str, default=None,
+                    help="runs as e:phi:N,e:phi:N,... instead of the built-in list")
     ap.add_argument("--out", type=Path, default=HERE / "out" / "density_boxes.json")
     a = ap.parse_args(argv)
     runs = RUNS if a.only is None else [RUNS[int(i)] for i in a.only.split(",")]
+    if a.runs:
+        runs = [(float(e), float(p), int(n)) for e, p, n in (x.split(":") for x in a.runs.split(","))]
     cpp = a.cpp
     if a.quick:
         runs, cpp = [(0.7, 0.2, 250), (0.7, 0.2, 500)], 20

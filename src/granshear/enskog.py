@@ -29,7 +29,9 @@ root-found, vectorised over T.
 
 Limits (tests): φ → 0 is the dilute theory (γ̇, P_xy ∝ n; ΔT, η independent of n at fixed T); e → 1
 gives Enskog's shear viscosity of elastic spheres in the first Sonine/Grad approximation,
-η/η₀ = 1/χ + (4/5)(4φ) + (4/25)(1 + 12/π)(4φ)² χ (Chapman & Cowling).
+η/η₀ = 1/χ + (4/5)(4φ) + (4/25)(1 + 12/π)(4φ)² χ (Chapman & Cowling); constant e < 1 is Lutsko's
+Grad-level (simple moment expansion) solution of the Enskog equation for uniform shear flow, Phys.
+Rev. E 70, 061101 (2004), evaluated from his closed forms in tests/lutsko_usf.py.
 """
 from __future__ import annotations
 

@@ -605,17 +605,11 @@ def temperatures_at(e1, e2, gamma_dot, *, phi, v_c=1.0, T_range=(1e-6, 1e6)) -> 
         st = steady_state(e1, e2, np.array([np.exp(u)]), phi=phi, v_c=v_c)
         return float(np.log(st.gamma_dot[0]) - np.log(g))
 
-    roots = []
-    for a, b in zip(knots[:-1], knots[1:]):
-        fa, fb = f(a), f(b)
-        if fa == 0.0:
-            roots.append(a)
-        elif fa * fb < 0:
-            roots.append(optimize.brentq(f, a, b, xtol=1e-12))
+    roots = theory.roots_between_knots(f, knots, xtol=1e-12)
     if not roots:
         raise ValueError(f"gamma_dot={g} has no Enskog steady state for (e1, e2)=({e1}, {e2}) "
                          f"at phi={phi} with T in {T_range}")
-    return np.exp(np.array(sorted(roots)))
+    return np.exp(np.array(roots))
 
 
 def start_temperature(e1, e2, gamma_dot, branch, *, phi):

@@ -365,19 +365,28 @@ def temperatures_at(e1, e2, gamma_dot, phi=0.01, v_c=1.0, rtol=1e-13, chi=1.0) -
     def f(u):
         return float(np.log(steady_state(e1, e2, np.exp(u), phi, v_c, chi).gamma_dot)) - lg
 
+    roots = roots_between_knots(f, knots, xtol=1e-14, rtol=rtol)
+    if not roots:
+        raise ValueError(f"gamma_dot={g} has no steady state for (e1, e2)=({e1}, {e2}) "
+                         f"with T in [1e-10, 1e10]")
+    return np.exp(np.array(roots))
+
+
+def roots_between_knots(f, knots, **brent) -> list:
+    """The sorted roots of ``f`` with at most one root between consecutive ``knots`` (a function
+    monotonic on each piece, such as ln γ̇ against ln T between fold points): Brent's method
+    (``brent``: its tolerances) on each piece whose ends differ in sign; a knot where f is exactly
+    0 is a root."""
     roots = []
     for a, b in zip(knots[:-1], knots[1:]):
         fa, fb = f(a), f(b)
         if fa == 0.0:
             roots.append(a)
         elif fa * fb < 0:
-            roots.append(optimize.brentq(f, a, b, xtol=1e-14, rtol=rtol))
+            roots.append(optimize.brentq(f, a, b, **brent))
     if not roots and f(knots[-1]) == 0.0:
         roots.append(knots[-1])
-    if not roots:
-        raise ValueError(f"gamma_dot={g} has no steady state for (e1, e2)=({e1}, {e2}) "
-                         f"with T in [1e-10, 1e10]")
-    return np.exp(np.array(sorted(set(roots))))
+    return sorted(set(roots))
 
 
 def unique_temperature(e1, e2, gamma_dot, phi=0.01, v_c=1.0) -> float:

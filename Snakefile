@@ -52,6 +52,7 @@ localrules:
     all,
     join_md,
     join_stress,
+    join_ramp,
     fig1,
     fig2,
     fig3,

@@ -37,6 +37,12 @@ scurve:
     rates: [1.0e-5, 1.0e-6]
     loops: [1.0e-5]
     n_out: 401
+  md:                       # one small ramp per engine (seconds)
+    engines:
+      dsmc: {n_particles: 500, rates: [1.0e-5]}
+      edmd: {n_particles: 108, rates: [1.0e-5]}
+    seeds: [0]
+    t_settle: 1000
 
 md:
   fig1:

@@ -45,6 +45,15 @@ scurve:                   # supplementary figure (theory): branch stability and 
     # than ~3e-5, T cannot follow and a sweep ends before its jump
     rates: [1.0e-4, 3.0e-5, 1.0e-5, 3.0e-6, 1.0e-6, 3.0e-7, 1.0e-7, 3.0e-8, 1.0e-8]
     loops: [1.0e-5, 1.0e-6, 1.0e-7]   # drawn in the figure
+  md:                     # simulated ramps over the same range (panels e, f: T* and eta* loops
+                          # with the theory's under the same ramp; their jumps in panel d);
+                          # seconds (DSMC) to a minute (EDMD) each. The jump rates against the
+                          # ramp rate with error bars: benchmarks/bench_ramp.py
+    engines:
+      dsmc: {n_particles: 4000, rates: [1.0e-5, 1.0e-6]}
+      edmd: {n_particles: 1000, rates: [1.0e-5]}
+    seeds: [0, 1, 2]
+    t_settle: 1000        # time t* on the lower branch at gamma_dot_min before the ramp starts
 
 # Simulations overlaid on Figs. 1 and 2. One job per (engine, e1, e2, gamma_dot*, branch, seed).
 # branches: 'unique' starts from Grad's single steady state; 'lower'/'upper' start from the lowest /

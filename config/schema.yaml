@@ -179,6 +179,25 @@ $defs:
         type: number
         exclusiveMinimum: 0
         description: "a number > 0 (total collisions per particle of one run, transient included)"
+  ramp_engine:
+    type: object
+    additionalProperties: false
+    required: [n_particles, rates]
+    description: "{n_particles: integer >= 2, rates: non-empty list of distinct numbers > 0}"
+    properties:
+      n_particles:
+        type: integer
+        minimum: 2
+        maximum: 10000000
+        description: "an integer in [2, 10^7]"
+      rates:
+        type: array
+        minItems: 1
+        uniqueItems: true
+        description: >-
+          a non-empty list of distinct ramp rates, each > 0 (the units of scurve.ramp.rates); a
+          ramp may take at most 10^6 collisions per particle (config check)
+        items: {$ref: "#/$defs/positive"}
   md_compare:
     type: object
     additionalProperties: false
@@ -421,6 +440,44 @@ properties:
             maximum: 100000
             default: 2001
             description: "states stored per sweep of a drawn loop: an integer in [10, 100000]"
+      md:
+        type: object
+        additionalProperties: false
+        required: [engines]
+        description: >-
+          simulated ramps (needs simulate: true) over scurve.ramp's range and kind, from the lower
+          branch at gamma_dot_min: keys engines, seeds, t_settle, runtime_min, mem_mb
+        properties:
+          engines:
+            type: object
+            additionalProperties: false
+            minProperties: 1
+            description: "a mapping of engine (edmd, dsmc) to {n_particles, rates}"
+            properties:
+              edmd: {$ref: "#/$defs/ramp_engine"}
+              dsmc: {$ref: "#/$defs/ramp_engine"}
+          seeds:
+            type: array
+            minItems: 1
+            uniqueItems: true
+            default: [0]
+            description: "a non-empty list of distinct integers >= 0"
+            items: {type: integer, minimum: 0, description: "an integer >= 0"}
+          t_settle:
+            type: number
+            minimum: 0
+            default: 1000
+            description: "time t* at gamma_dot_min before the ramp starts: a number >= 0"
+          runtime_min:
+            type: number
+            exclusiveMinimum: 0
+            default: 30
+            description: "wall-time limit of one ramp job in minutes (cluster runs): a number > 0"
+          mem_mb:
+            type: integer
+            minimum: 100
+            default: 1000
+            description: "memory of one ramp job in MB: an integer >= 100"
   density:
     type: object
     additionalProperties: false

@@ -104,6 +104,7 @@ def semantic_errors(config: dict) -> list[str]:
         if not th["T_min"] < th["T_max"]:
             out.append(f"config key 'theory': T_min ({th['T_min']}) must be < T_max ({th['T_max']})")
     out.extend(_scurve_errors(config, config.get("phi", 0.01)))
+    out.extend(_scurve_md_errors(config, config.get("phi", 0.01)))
     out.extend(_size_errors(config))
     for fig in ("fig1",):
         md = ((config.get("md") or {}).get(fig)) or {}
@@ -172,6 +173,76 @@ def _scurve_errors(config: dict, phi) -> list[str]:
                 f"contain the bistable window [{win[0]:.6g}, {win[1]:.6g}] of (e1, e2) = "
                 f"({e1}, {e2}) at phi = {phi}"]
     return []
+
+
+RAMP_MAX_COLLISIONS_PER_PARTICLE = 1e6
+
+
+def _scurve_md_errors(config: dict, phi) -> list[str]:
+    """The simulated ramps of ``scurve.md``: ``simulate`` must be on, and each rate's ramp over
+    scurve.ramp's range may take at most RAMP_MAX_COLLISIONS_PER_PARTICLE collisions per particle
+    (its duration times the collision frequency on Grad's hottest state in the range: a guard
+    against a rate mistyped by orders of magnitude; slower ramps: benchmarks/bench_ramp.py)."""
+    sc = config.get("scurve")
+    md = sc.get("md") if isinstance(sc, dict) else None
+    ramp = sc.get("ramp") if isinstance(sc, dict) else None
+    if not isinstance(md, dict) or not isinstance(ramp, dict):
+        return []
+    if not config.get("simulate", True):
+        return []  # simulate=false: theory only, the ramps are not run (scurve_ramp_jobs)
+    num = (int, float)
+    engines = md.get("engines")
+    e1, e2, lo, hi = sc.get("e1"), sc.get("e2"), ramp.get("gamma_dot_min"), ramp.get("gamma_dot_max")
+    kind = ramp.get("kind", "log")
+    t_settle = md.get("t_settle", 1000.0)
+    if not (isinstance(engines, dict) and kind in ("log", "linear")
+            and all(isinstance(v, num) and not isinstance(v, bool)
+                    for v in (e1, e2, lo, hi, phi, t_settle))
+            and 0 < e1 <= 1 and 0 < e2 <= 1 and 0 < lo < hi and 0 < phi <= 0.3 and t_settle >= 0):
+        return []  # the schema and _scurve_errors report those
+    from granshear import theory
+    from granshear.dynamics import ramp_profile
+    try:
+        T_hot = float(np.max(theory.temperatures_at(e1, e2, hi, phi)))
+        omega = float(theory.collision_frequency(T_hot, phi))
+    except (ValueError, RuntimeError):
+        return []
+    out = []
+    for engine, spec in engines.items():
+        rates = spec.get("rates") if isinstance(spec, dict) else None
+        if not isinstance(rates, list):
+            continue
+        for r in rates:
+            if not (isinstance(r, num) and not isinstance(r, bool) and r > 0):
+                continue
+            t_end = t_settle + ramp_profile(kind, r, lo, hi)[2]
+            cpp = t_end * omega
+            if cpp > RAMP_MAX_COLLISIONS_PER_PARTICLE:
+                r_min = r * (cpp - t_settle * omega) / (RAMP_MAX_COLLISIONS_PER_PARTICLE
+                                                        - t_settle * omega)
+                out.append(f"config key 'scurve.md.engines.{engine}.rates': the ramp at rate "
+                           f"{r:g} over [{lo:g}, {hi:g}] takes ~{cpp:.2g} collisions per particle; "
+                           f"allowed: rates >= {r_min:.2g} (at most "
+                           f"{RAMP_MAX_COLLISIONS_PER_PARTICLE:.0e} collisions per particle)")
+    return out
+
+
+def scurve_ramp_jobs(config: dict) -> list[dict]:
+    """One dict per simulated ramp of ``scurve.md``: engine, e1, e2 (scurve's law), rate, seed
+    (strings). Empty when scurve.md is absent or ``simulate`` is false."""
+    sc = config.get("scurve") or {}
+    md = sc.get("md")
+    if not md or not config.get("simulate", True):
+        return []
+    e1, e2 = fmt(sc["e1"]), fmt(sc["e2"])
+    return [dict(engine=engine, e1=e1, e2=e2, rate=fmt(r), seed=str(int(seed)))
+            for engine, spec in md["engines"].items() for r in spec["rates"]
+            for seed in md.get("seeds", [0])]
+
+
+def scurve_ramp_rates(config: dict) -> list[float]:
+    """The distinct rates of the simulated ramps (the theory draws its loop at each)."""
+    return sorted({float(j["rate"]) for j in scurve_ramp_jobs(config)}, reverse=True)
 
 
 BOOLEAN_KEYS = ("simulate",)

@@ -481,3 +481,53 @@ def make_ramp_result(engine, e1, e2, proto: RampProtocol, n_particles, seed, t, 
                                          proto.gamma_dot_max, phi),
                       n_collisions=int(n_collisions), wall_seconds=float(wall_seconds),
                       flags=list(flags), extra=ex)
+
+
+# ============================================================================ jumps over seeds
+def jump_statistics(values) -> dict:
+    """Mean, standard deviation and standard error over seeds of one jump shear rate (NaN
+    entries, sweeps that did not jump, are counted in ``n_missing`` and left out)."""
+    v = np.asarray(values, dtype=float)
+    ok = v[np.isfinite(v)]
+    n = int(ok.size)
+    sd = float(np.std(ok, ddof=1)) if n > 1 else math.nan
+    return dict(mean=float(np.mean(ok)) if n else math.nan, sd=sd,
+                sem=sd / math.sqrt(n) if n > 1 else math.nan, n=n,
+                n_missing=int(v.size - n))
+
+
+def extrapolate_fold(rates, gamma_dot_jump, err=None, exponent=2.0 / 3.0) -> dict:
+    """The quasi-static limit of jump shear rates measured at several ramp rates.
+
+    Near a saddle-node fold a ramp at rate r overshoots by a delay ∝ r^(2/3) (the theory's
+    table, :func:`granshear.dynamics.ramp`), so ln γ̇_jump = ln γ̇_fold + c r^exponent; fitted by
+    weighted least squares (weights 1/err² of ln γ̇_jump when ``err`` (of γ̇_jump) is given, else
+    equal). Returns the fold, its one standard error (from the fit's covariance, scaled by the
+    reduced χ² when that exceeds 1, and NaN with two rates and no errors), c, and the reduced χ².
+    Needs at least two rates; ValueError otherwise."""
+    r = np.asarray(rates, dtype=float)
+    g = np.asarray(gamma_dot_jump, dtype=float)
+    if r.shape != g.shape or r.ndim != 1:
+        raise ValueError("extrapolate_fold: rates and gamma_dot_jump must be 1-d of one length")
+    e = np.full(r.shape, math.nan) if err is None else np.asarray(err, dtype=float)
+    ok = np.isfinite(r) & np.isfinite(g) & (r > 0) & (g > 0)
+    if err is not None:
+        ok &= np.isfinite(e) & (e > 0)
+    if ok.sum() < 2:
+        raise ValueError(f"extrapolate_fold: needs jump shear rates at >= 2 ramp rates, got "
+                         f"{int(ok.sum())}")
+    x, y = r[ok] ** exponent, np.log(g[ok])
+    w = np.ones_like(x) if err is None else (g[ok] / e[ok]) ** 2
+    A = np.column_stack([np.ones_like(x), x])
+    cov = np.linalg.inv(A.T @ (A * w[:, None]))
+    coef = cov @ (A.T @ (w * y))
+    dof = int(ok.sum()) - 2
+    chi2 = float(np.sum(w * (y - A @ coef) ** 2))
+    red = chi2 / dof if dof > 0 else math.nan
+    if err is None:
+        scale = red if dof > 0 else math.nan
+    else:
+        scale = max(red, 1.0) if dof > 0 else 1.0
+    fold = float(math.exp(coef[0]))
+    return dict(gamma_dot_fold=fold, gamma_dot_fold_err=fold * math.sqrt(cov[0, 0] * scale),
+                c=float(coef[1]), reduced_chi2=red, n_rates=int(ok.sum()), exponent=exponent)

@@ -3,7 +3,7 @@ import importlib.util
 from pathlib import Path
 
 from granshear.config import (curve_sets, fmt, grid, md_enabled, md_engines, md_jobs, md_settings,
-                              stress_jobs, stress_settings)
+                              scurve_ramp_jobs, scurve_ramp_rates, stress_jobs, stress_settings)
 
 
 wildcard_constraints:

@@ -67,7 +67,8 @@ if SCURVE:
             gamma_dot_min=SCURVE["ramp"]["gamma_dot_min"],
             gamma_dot_max=SCURVE["ramp"]["gamma_dot_max"],
             rates=SCURVE["ramp"]["rates"],
-            loops=SCURVE["ramp"].get("loops", []),
+            # the theory's loop also at every simulated ramp's rate (scurve.md), drawn with it
+            loops=sorted(set(SCURVE["ramp"].get("loops", [])) | set(scurve_ramp_rates(config))),
             n_out=SCURVE["ramp"].get("n_out", 2001),
         log:
             "results/logs/theory/scurve_ramps.log",

@@ -10,13 +10,17 @@
 (c) hysteresis loops T* against the instantaneous gamma_dot* of the configured ramps, the steady
     S-curve behind.
 (d) the jump delay |ln(gamma_dot_jump / gamma_dot_fold)| against the ramp rate, with the
-    saddle-node passage law rate^(2/3) as a dashed guide.
+    saddle-node passage law rate^(2/3) as a dashed guide; simulated ramps (when the config has
+    scurve.md) as open squares, the mean over seeds with its standard error, against Grad's fold.
+(e), (f) only with simulated ramps: their loops, T* and eta* against the instantaneous
+    gamma_dot* (block averages, one line per seed), with the theory's loop under the same ramp.
 
 Optional simulation overlays (lists of CSV paths, empty by default; workflow/rules/scurve.smk):
 * stress: columns engine, e1, e2, sigma_star, gamma_dot_star, gamma_dot_err and optionally
   T_star, T_err, start (the branch the run started from) -> squares with error bars in (a);
-* md_jumps: the columns of results/tables/ramp_jumps.csv with source = the engine -> (d);
-* md_loops: columns engine, e1, e2, rate, sweep, gamma_dot_star, T_star -> thin lines in (c).
+* md_jumps: the columns of results/tables/ramp_jumps.csv with source = the engine, and seed
+  -> (d);
+* md_loops: columns engine, e1, e2, rate, seed, sweep, gamma_dot_star, T_star, eta_star -> (e), (f).
 """
 import matplotlib.pyplot as plt
 import numpy as np
@@ -50,7 +54,11 @@ def tex_number(x):
     return "$" + head + f"10^{{{int(e)}}}$"
 
 
-def draw_curve(ax, y, label=True):
+def plural(n, word):
+    return f"{n} {word}" + ("" if n == 1 else "s")
+
+
+def draw_curve(ax, y, label=True, color=gp.THEORY_COLOR):
     """The steady curve: stable under rate control solid, unstable dotted (one segment each)."""
     for b, g in c.groupby("branch", sort=False):
         stable = bool(g["stable_rate"].all())
@@ -59,11 +67,12 @@ def draw_curve(ax, y, label=True):
             lab = "Grad, stable under rate control"
         elif label and b == "middle":
             lab = "unstable under rate control (stable under stress control)"
-        ax.plot(g["gamma_dot_star"], g[y], color=gp.THEORY_COLOR, ls="-" if stable else ":",
+        ax.plot(g["gamma_dot_star"], g[y], color=color, ls="-" if stable else ":",
                 zorder=3, label=lab)
 
 
-fig, axes = plt.subplots(2, 2, figsize=(7.2, 6.4), layout="constrained")
+n_rows = 3 if not md_loops.empty else 2
+fig, axes = plt.subplots(n_rows, 2, figsize=(7.2, 3.2 * n_rows), layout="constrained")
 
 # (a) flow curve in the (gamma_dot, sigma) plane
 ax = axes[0, 0]
@@ -132,10 +141,6 @@ for i, r in enumerate(rates):
     kind = str(g["kind"].iloc[0])
     unit = r"d\ln\dot\gamma^*/dt^*" if kind == "log" else r"d\dot\gamma^*/dt^*"
     ax.plot(g["gamma_dot_star"], g["T_star"], color=col, lw=1.0, label=rf"ramp ${unit}$ = {tex_number(r)}")
-if not md_loops.empty:
-    for (eng, r), g in md_loops.groupby(["engine", "rate"]):
-        ax.plot(g["gamma_dot_star"], g["T_star"], color="0.4", lw=0.6,
-                label=f"{gp.ENGINE_NAMES.get(eng, eng)}, rate {tex_number(r)}")
 for f in fold_rows:
     ax.plot(f["gamma_dot_star"], f["T_star"], "o", mfc="white", mec="black", ms=5, zorder=6)
 lo, hi = loops["gamma_dot_star"].min(), loops["gamma_dot_star"].max()
@@ -156,10 +161,16 @@ for sweep, m in (("up", "^"), ("down", "v")):
     g = done[done["sweep"] == sweep].sort_values("rate")
     ax.plot(g["rate"], g["delay"], m + "-", color=gp.BRANCH_COLORS["lower" if sweep == "up" else "upper"],
             ms=5, lw=0.8, label=f"jump {sweep} (theory)")
+ENGINE_COLORS = {"dsmc": "#9467bd", "edmd": "#ff7f0e"}
 if not md_jumps.empty:
-    for (src, sweep), g in md_jumps[md_jumps["completed"].astype(bool)].groupby(["source", "sweep"]):
-        ax.plot(g["rate"], g["delay"], "s", mfc="none", color="0.3", ms=5,
-                label=f"{gp.ENGINE_NAMES.get(src, src)}, jump {sweep}")
+    ok = md_jumps[md_jumps["completed"].astype(bool)]
+    for (src, sweep), g in ok.groupby(["source", "sweep"]):
+        st = g.groupby("rate")["delay"].agg(["mean", "std", "count"]).reset_index()
+        sem = (st["std"] / np.sqrt(st["count"])).where(st["count"] > 1)
+        ax.errorbar(st["rate"], st["mean"], yerr=sem, fmt="s" if sweep == "up" else "D",
+                    mfc="none", color=ENGINE_COLORS.get(src, "0.3"), ms=4, lw=0.8, capsize=2,
+                    label=f"{gp.ENGINE_NAMES.get(src, src)}, jump {sweep} "
+                          f"(vs Grad's fold; {plural(int(st['count'].max()), 'seed')})")
 if len(done):
     r0 = done["rate"].min()
     ref = done[done["rate"] == r0]["delay"].mean()
@@ -178,6 +189,41 @@ n_missing = int((~jumps["completed"].astype(bool)).sum())
 if n_missing:
     ax.text(0.98, 0.03, f"{n_missing} sweep(s) too fast to jump: not drawn", transform=ax.transAxes,
             ha="right", va="bottom", fontsize=6, color="0.4")
+
+# (e), (f) simulated ramps against the theory under the same ramp
+if not md_loops.empty:
+    styles = ["-", "--", ":", "-."]
+    md_rates = sorted(md_loops["rate"].unique(), reverse=True)
+    for ax, q, lab, title in ((axes[2, 0], "T_star", gp.T_STAR, "(e) simulated ramps: temperature"),
+                              (axes[2, 1], "eta_star", gp.ETA_STAR, "(f) simulated ramps: viscosity")):
+        draw_curve(ax, q, label=False, color="0.65")
+        ax.plot([], [], color="0.65", label="Grad, steady")
+        for i, r in enumerate(md_rates):
+            ls = styles[i % len(styles)]
+            th = loops[np.isclose(loops["rate"], r, rtol=1e-9)]
+            if not th.empty:
+                ax.plot(th["gamma_dot_star"], th[q], color=gp.THEORY_COLOR, ls=ls, lw=1.2,
+                        zorder=4, label=f"Grad, ramp {tex_number(r)}")
+            for eng, g in md_loops[np.isclose(md_loops["rate"], r, rtol=1e-9)].groupby("engine"):
+                for j, (seed, gs) in enumerate(g.groupby("seed")):
+                    n_part = int(gs["n_particles"].iloc[0]) if "n_particles" in gs else None
+                    ax.plot(gs["gamma_dot_star"], gs[q], color=ENGINE_COLORS.get(eng, "0.4"),
+                            ls=ls, lw=0.7, alpha=0.8, zorder=3,
+                            label=(f"{gp.ENGINE_NAMES.get(eng, eng)} (N = {n_part}), ramp "
+                                   f"{tex_number(r)}, {plural(g['seed'].nunique(), 'seed')}") if j == 0
+                            else None)
+        for f in fold_rows:
+            ax.plot(f["gamma_dot_star"], f[q], "o", mfc="white", mec="0.5", ms=5, zorder=6)
+        lo, hi = md_loops["gamma_dot_star"].min(), md_loops["gamma_dot_star"].max()
+        vis = c[(c["gamma_dot_star"] >= lo) & (c["gamma_dot_star"] <= hi)]
+        ax.set_xlim(lo, hi)
+        ax.set_ylim(0.8 * min(vis[q].min(), md_loops[q].min()),
+                    4.0 * max(vis[q].max(), md_loops[q].max()))  # room for the legend
+        ax.set_yscale("log")
+        ax.set_xlabel(gp.GAMMA_DOT + " (instantaneous)")
+        ax.set_ylabel(lab)
+        ax.set_title(title)
+        ax.legend(loc="upper left", fontsize=6)
 
 log.info("(e1, e2) = (%g, %g): %d curve points, %d loops, %d jump rows, overlays: %d stress, "
          "%d jump, %d loop rows", e1, e2, len(c), len(rates), len(jumps), len(stress_md),

@@ -322,7 +322,7 @@ def test_scurve_scripts_write_tables_and_draw_overlays(tmp_path):
                 params=_Named(),
                 output=_Named(pdf=str(t / "s.pdf"), png=str(t / "s.png"), meta=str(t / "s.json")))
     log = (t / "fig_scurve.py.log").read_text()
-    assert "overlays: 1 stress, 4 jump, 204 loop rows" in log, log
+    assert "overlays: 1 stress, 4 jump, 204 loop rows; 6 panels" in log, log
     assert (t / "s.png").stat().st_size > 10000 and (t / "s.pdf").stat().st_size > 10000
 
 

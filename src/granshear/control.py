@@ -470,7 +470,9 @@ def make_ramp_result(engine, e1, e2, proto: RampProtocol, n_particles, seed, t, 
     on = sweep != "settle"
     loop = block_loop(t[on], gd[on], T[on], eta[on], sweep[on], window)
     up, down = ramp_jumps(loop, T_jump) if len(loop["T"]) > 1 else (math.nan, math.nan)
-    if not (t.size and t[-1] >= proto.t_end * (1 - 1e-9)):
+    # complete when the recorded samples reach the ramp's end within one sample: the DSMC's clock
+    # (which ends the ramp) runs on through the part of a sample not yet recorded
+    if not (t.size and t[-1] + dt[-1] >= proto.t_end * (1 - 1e-9)):
         flags = flags + ["ramp_incomplete"]
     ex = dict(extra, protocol=proto.info(), window=window, phi=phi)
     return RampResult(engine=engine, e1=e1, e2=e2, kind=proto.kind, rate=proto.rate,

@@ -39,6 +39,8 @@ e1, e2 = float(c["e1"].iloc[0]), float(c["e2"].iloc[0])
 stress_md = gp.select(gp.read_tables(inp.stress), e1, e2)
 md_jumps = gp.select(gp.read_tables(inp.md_jumps), e1, e2)
 md_loops = gp.select(gp.read_tables(inp.md_loops), e1, e2)
+if not md_loops.empty and "seed" not in md_loops:
+    md_loops["seed"] = 0
 
 SIGMA = r"$\sigma^* = -P_{xy} d^3 / (m v_\mathrm{c}^2)$"
 TAU = r"relaxation time $\tau^* = -v_\mathrm{c} / (d\,\mathrm{Re}\,\lambda_0)$"
@@ -226,6 +228,6 @@ if not md_loops.empty:
         ax.legend(loc="upper left", fontsize=6)
 
 log.info("(e1, e2) = (%g, %g): %d curve points, %d loops, %d jump rows, overlays: %d stress, "
-         "%d jump, %d loop rows", e1, e2, len(c), len(rates), len(jumps), len(stress_md),
-         len(md_jumps), len(md_loops))
+         "%d jump, %d loop rows; %d panels", e1, e2, len(c), len(rates), len(jumps), len(stress_md),
+         len(md_jumps), len(md_loops), 2 * n_rows)
 gp.save_outputs(fig, snakemake)

@@ -1,10 +1,11 @@
 """Jump shear rates of shear-rate ramps against the ramp rate: DSMC and EDMD against the
 time-dependent Grad theory, (e1, e2) = (0.80, 0.99), phi = 0.01, log ramps (rate = d ln gamma_dot*/dt*).
 
-    taskset -c 1 nice .venv/bin/python benchmarks/bench_ramp.py                 # ~25 CPU min
+    taskset -c 1 nice .venv/bin/python benchmarks/bench_ramp.py                 # ~30 CPU min
     taskset -c 1 nice .venv/bin/python benchmarks/bench_ramp.py --quick         # ~1 min: script check
     ... --cache DIR      # one JSON per run there; a rerun reuses the runs it finds (same settings)
     ... --engines dsmc   # one engine only
+    ... --sizes 16000 --tag n16000   # only the plan's rows of that N, to ramp_n16000.json
 
 Each run: ``<engine>.run_ramp`` from Grad's lower branch at gamma_dot_min (settled for t_settle =
 1000), up to gamma_dot_max and back down at the same rate, the rate reset every 1e-3 in
@@ -50,15 +51,18 @@ WINDOW = 0.002
 T_SETTLE = 1000.0
 STEP = 1e-3
 SLOWEST_FIT = 3  # the fold extrapolation uses the slowest this-many rates
-# (engine, N, rates, seeds); rates above 1e-6 on FULL, the others on NARROW
-PLAN = {
-    "dsmc": (4000, (3e-5, 1e-5, 3e-6, 1e-6, 3e-7), 6),
-    "edmd": (1000, (3e-5, 1e-5, 3e-6, 1e-6), 3),
-}
-QUICK = {
-    "dsmc": (1000, (3e-5, 1e-5), 2),
-    "edmd": (250, (3e-5,), 2),
-}
+# (engine, N, rates, number of seeds); rates above 1e-6 on FULL, the others on NARROW. DSMC at
+# N = 16000 too at 1e-6: a smaller gas may jump earlier (its T fluctuations can kick it over the
+# fold's shallowing barrier), which the two sizes test.
+PLAN = [
+    ("dsmc", 4000, (3e-5, 1e-5, 3e-6, 1e-6, 3e-7), 6),
+    ("edmd", 1000, (3e-5, 1e-5, 3e-6, 1e-6), 3),
+    ("dsmc", 16000, (1e-6,), 3),
+]
+QUICK = [
+    ("dsmc", 1000, (3e-5, 1e-5), 2),
+    ("edmd", 250, (3e-5,), 2),
+]
 MODULES = {"dsmc": dsmc, "edmd": edmd}
 
 
@@ -182,20 +186,26 @@ def main(argv=None):
     ap.add_argument("--cache", default=None, help="directory of per-run JSON files (reused)")
     ap.add_argument("--min-rate", type=float, default=0.0,
                     help="leave out the ramp rates below this (a shorter benchmark)")
+    ap.add_argument("--sizes", default=None,
+                    help="comma-separated N: only the plan's rows of these sizes")
+    ap.add_argument("--tag", default="", help="suffix of the output file (parallel parts)")
     a = ap.parse_args(argv)
     load0 = os.getloadavg()
-    plan = QUICK if a.quick else PLAN
+    plan = [p for p in (QUICK if a.quick else PLAN)]
     engines = [e for e in a.engines.split(",") if e]
     for e in engines:
-        if e not in plan:
-            raise SystemExit(f"--engines: unknown engine {e!r}; allowed: {', '.join(plan)}")
+        if e not in MODULES:
+            raise SystemExit(f"--engines: unknown engine {e!r}; allowed: {', '.join(MODULES)}")
+    plan = [p for p in plan if p[0] in engines]
+    if a.sizes:
+        plan = [p for p in plan if p[1] in {int(n) for n in a.sizes.split(",")}]
     if a.cache:
         Path(a.cache).mkdir(parents=True, exist_ok=True)
-    path = OUT / f"ramp{'_quick' if a.quick else ''}.json"
+    path = OUT / f"ramp{'_quick' if a.quick else ''}{'_' + a.tag if a.tag else ''}.json"
     theo, runs = {}, []
-    for e in engines:
+    for e, _, rates, _ in plan:
         chi = CHI_MD if e == "edmd" else 1.0
-        for rate in [q for q in plan[e][1] if q >= a.min_rate]:
+        for rate in [q for q in rates if q >= a.min_rate]:
             if (rate, chi) not in theo:
                 theo[(rate, chi)] = theory_jumps(rate, *span(rate), chi=chi)
                 full = theory_jumps(rate, *FULL, chi=chi)
@@ -204,11 +214,10 @@ def main(argv=None):
                       f"down {th['down']:.6f}; on {FULL}: up {full['up']:.6f} down "
                       f"{full['down']:.6f}", flush=True)
                 theo[(rate, chi)]["full_range"] = full
-    # fast rates first for every engine, so an interrupted benchmark still has a table
-    order = sorted({(rate, e) for e in engines for rate in plan[e][1] if rate >= a.min_rate},
-                   key=lambda k: -k[0])
-    for rate, e in order:
-        N, _, n_seeds = plan[e]
+    # fast rates first, so an interrupted benchmark still has a table
+    order = sorted({(rate, e, N, n_seeds) for e, N, rates, n_seeds in plan for rate in rates
+                    if rate >= a.min_rate}, key=lambda k: (-k[0], k[2]))
+    for rate, e, N, n_seeds in order:
         for seed in range(n_seeds):
             d = one_run(e, N, rate, seed, a.cache)
             runs.append(d)
@@ -219,7 +228,7 @@ def main(argv=None):
             write_json(path, dict(
                 timing_record(load0), description=__doc__, quick=a.quick,
                 settings=dict(e1=E1, e2=E2, phi=PHI, window=WINDOW, t_settle=T_SETTLE, step=STEP,
-                              full=FULL, narrow=NARROW, plan={k: plan[k] for k in engines},
+                              full=FULL, narrow=NARROW, plan=plan,
                               chi_edmd=CHI_MD),
                 theory=[dict(rate=k[0], chi=k[1], **v) for k, v in theo.items()],
                 runs=runs, table=rows, provenance=provenance({"quick": a.quick,

@@ -55,8 +55,10 @@ SLOWEST_FIT = 3  # the fold extrapolation uses the slowest this-many rates
 # N = 16000 too at 1e-6: a smaller gas may jump earlier (its T fluctuations can kick it over the
 # fold's shallowing barrier), which the two sizes test.
 PLAN = [
-    ("dsmc", 4000, (3e-5, 1e-5, 3e-6, 1e-6, 3e-7), 6),
-    ("edmd", 1000, (3e-5, 1e-5, 3e-6, 1e-6), 3),
+    ("dsmc", 4000, (3e-5, 1e-5, 3e-6, 1e-6), 6),
+    ("dsmc", 4000, (3e-7,), 3),
+    ("edmd", 1000, (3e-5, 1e-5, 3e-6), 3),
+    ("edmd", 1000, (1e-6,), 2),
     ("dsmc", 16000, (1e-6,), 3),
 ]
 QUICK = [
@@ -152,31 +154,45 @@ def folds(rows, theo):
 def fmt_jump(st):
     if not st["n"]:
         return "no jump"
-    sem = "" if not math.isfinite(st["sem"]) else f" ± {st['sem']:.5f}"
+    sem = "" if not math.isfinite(st["sem"]) else f" ± {st['sem']:.6f}"
     miss = f" ({st['n_missing']} none)" if st["n_missing"] else ""
-    return f"{st['mean']:.5f}{sem}{miss}"
+    return f"{st['mean']:.6f}{sem}{miss}"
+
+
+def fmt_delay(r, sweep):
+    """Signed ln(jump / Grad's fold) in %, the engine's (± s.e.) and the theory's."""
+    st, fold = r[sweep], r[f"grad_fold_{sweep}"]
+    th = r[f"theory_{sweep}"]
+    t = f"{100 * math.log(th / fold):+.2f}" if math.isfinite(th) else "—"
+    if not st["n"]:
+        return f"— / {t}"
+    e = f"{100 * math.log(st['mean'] / fold):+.2f}"
+    if math.isfinite(st["sem"]):
+        e += f" ± {100 * st['sem'] / st['mean']:.2f}"
+    return f"{e} / {t}"
 
 
 def print_table(rows, fits):
     print("\n| engine, N | d ln γ̇*/dt* | range | seeds | γ̇*_jump up | theory | γ̇*_jump down | "
-          "theory | coll/particle | CPU s |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+          "theory | ln(jump/Grad fold) up, %: engine / theory | down | coll/particle | CPU s |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         print(f"| {r['engine']}, {r['n_particles']} | {r['rate']:g} | {r['gamma_dot_min']:g}-"
               f"{r['gamma_dot_max']:g} | {r['n_seeds']} | {fmt_jump(r['up'])} | "
-              f"{r['theory_up']:.5f} | {fmt_jump(r['down'])} | {r['theory_down']:.5f} | "
+              f"{r['theory_up']:.6f} | {fmt_jump(r['down'])} | {r['theory_down']:.6f} | "
+              f"{fmt_delay(r, 'up')} | {fmt_delay(r, 'down')} | "
               f"{r['collisions_per_particle']:.0f} | {r['cpu_seconds']:.0f} |")
     print("\n| engine, N | sweep | rates fitted | engine fold (extrapolated) | reduced χ² | "
           "theory's jumps extrapolated | Grad's fold |")
     print("|---|---|---|---|---|---|---|")
     for f in fits:
         e, t = f["engine_fit"], f["theory_fit"]
-        ef = (f"{e['gamma_dot_fold']:.5f} ± {e['gamma_dot_fold_err']:.5f}" if "gamma_dot_fold" in e
+        ef = (f"{e['gamma_dot_fold']:.6f} ± {e['gamma_dot_fold_err']:.6f}" if "gamma_dot_fold" in e
               else e.get("error", "—"))
-        tf = f"{t['gamma_dot_fold']:.5f}" if "gamma_dot_fold" in t else "—"
+        tf = f"{t['gamma_dot_fold']:.6f}" if "gamma_dot_fold" in t else "—"
         print(f"| {f['engine']}, {f['n_particles']} | {f['sweep']} | "
               f"{', '.join(f'{q:g}' for q in f['rates'])} | {ef} | "
-              f"{e.get('reduced_chi2', math.nan):.2f} | {tf} | {f['grad_fold']:.5f} |")
+              f"{e.get('reduced_chi2', math.nan):.2f} | {tf} | {f['grad_fold']:.6f} |")
 
 
 def main(argv=None):

@@ -181,8 +181,10 @@ RAMP_MAX_COLLISIONS_PER_PARTICLE = 1e6
 def _scurve_md_errors(config: dict, phi) -> list[str]:
     """The simulated ramps of ``scurve.md``: ``simulate`` must be on, and each rate's ramp over
     scurve.ramp's range may take at most RAMP_MAX_COLLISIONS_PER_PARTICLE collisions per particle
-    (its duration times the collision frequency on Grad's hottest state in the range: a guard
-    against a rate mistyped by orders of magnitude; slower ramps: benchmarks/bench_ramp.py)."""
+    as the engines count them, pair collisions / N (an upper estimate: its duration times half the
+    collision frequency on Grad's hottest state in the range; a ramp spends much of its time on
+    the lower branch and takes ~2-4x fewer). A guard against a rate mistyped by orders of
+    magnitude; slower ramps: benchmarks/bench_ramp.py."""
     sc = config.get("scurve")
     md = sc.get("md") if isinstance(sc, dict) else None
     ramp = sc.get("ramp") if isinstance(sc, dict) else None
@@ -204,7 +206,7 @@ def _scurve_md_errors(config: dict, phi) -> list[str]:
     from granshear.dynamics import ramp_profile
     try:
         T_hot = float(np.max(theory.temperatures_at(e1, e2, hi, phi)))
-        omega = float(theory.collision_frequency(T_hot, phi))
+        omega = 0.5 * float(theory.collision_frequency(T_hot, phi))   # pair collisions / N
     except (ValueError, RuntimeError):
         return []
     out = []
@@ -221,7 +223,7 @@ def _scurve_md_errors(config: dict, phi) -> list[str]:
                 r_min = r * (cpp - t_settle * omega) / (RAMP_MAX_COLLISIONS_PER_PARTICLE
                                                         - t_settle * omega)
                 out.append(f"config key 'scurve.md.engines.{engine}.rates': the ramp at rate "
-                           f"{r:g} over [{lo:g}, {hi:g}] takes ~{cpp:.2g} collisions per particle; "
+                           f"{r:g} over [{lo:g}, {hi:g}] takes up to ~{cpp:.2g} collisions per particle; "
                            f"allowed: rates >= {r_min:.2g} (at most "
                            f"{RAMP_MAX_COLLISIONS_PER_PARTICLE:.0e} collisions per particle)")
     return out

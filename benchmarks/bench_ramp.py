@@ -1,7 +1,7 @@
 """Jump shear rates of shear-rate ramps against the ramp rate: DSMC and EDMD against the
 time-dependent Grad theory, (e1, e2) = (0.80, 0.99), phi = 0.01, log ramps (rate = d ln gamma_dot*/dt*).
 
-    taskset -c 1 nice .venv/bin/python benchmarks/bench_ramp.py                 # ~30 CPU min
+    taskset -c 1 nice .venv/bin/python benchmarks/bench_ramp.py                 # ~12 CPU min
     taskset -c 1 nice .venv/bin/python benchmarks/bench_ramp.py --quick         # ~1 min: script check
     ... --cache DIR      # one JSON per run there; a rerun reuses the runs it finds (same settings)
     ... --engines dsmc   # one engine only
@@ -56,9 +56,9 @@ SLOWEST_FIT = 3  # the fold extrapolation uses the slowest this-many rates
 # fold's shallowing barrier), which the two sizes test.
 PLAN = [
     ("dsmc", 4000, (3e-5, 1e-5, 3e-6, 1e-6), 6),
-    ("dsmc", 4000, (3e-7,), 3),
+    ("dsmc", 4000, (3e-7,), 6),
     ("edmd", 1000, (3e-5, 1e-5, 3e-6), 3),
-    ("edmd", 1000, (1e-6,), 2),
+    ("edmd", 1000, (1e-6,), 3),
     ("dsmc", 16000, (1e-6,), 3),
 ]
 QUICK = [

@@ -700,3 +700,69 @@ def test_interleaved_scalars_give_the_same_trajectory():
     _step_fixed(d, 20)
     assert c._relabelled and c.check_calendar()
     np.testing.assert_array_equal(c.positions(), d.positions())
+
+
+# ----------------------------------------------------------------------------- co-moving cells
+@pytest.mark.parametrize("gd,tilt,cell_size", [(0.8, 1.0, 1.0), (0.8, 0.5, 1.6), (-0.7, 1.0, 1.6)])
+def test_comoving_cells_next_collision_equals_brute_force(gd, tilt, cell_size):
+    """Co-moving cells (System(comoving=True)): from 300 successive states of a strongly sheared
+    inelastic run (γ̇L/√T ~ 10, some 30 regrids of the tilted grid on the way), the engine's next
+    collision is the brute-force earliest one over all pairs and 27 images; 14 and 9 cells per
+    side (interior fast path), both tilt bounds, both signs of the shear rate."""
+    e1, e2 = 0.8, 0.95
+    s = System(60, gamma_dot=gd, e1=e1, e2=e2, T_init=1.0, seed=8, log_collisions=400,
+               cell_size=cell_size, comoving=True, comoving_tilt=tilt)
+    assert s.comoving and s.nc >= K.CM_MIN_NC
+    s.run(n_collisions=50)
+    ref = np.zeros((1, 4))
+    regrids = 0.0
+    for _ in range(300):
+        pos0, vel0 = s.positions(), s.velocities()
+        assert np.all((pos0[:, 0] >= 0.0) & (pos0[:, 0] < s.L))
+        t_ref = s.time + reference_run(pos0, vel0, s.L, gd, float(s.fp[K.F_F0]), e1, e2, 1.0, 1,
+                                       ref)
+        s.run(n_collisions=1)
+        regrids += s.acc[K.A_NREGRID]
+        last = s.collision_log()[-1]
+        assert {int(last[1]), int(last[2])} == {int(ref[0, 1]), int(ref[0, 2])}
+        assert last[0] == pytest.approx(t_ref, rel=1e-11, abs=1e-11)
+        assert last[3] == pytest.approx(ref[0, 3], rel=1e-9)
+    assert abs(float(s.fp[K.F_S0])) <= tilt + 1e-12
+    assert regrids >= 10
+    assert s.acc[K.A_NSHIFT] == 0
+
+
+def test_comoving_cells_follow_the_sheared_frame():
+    """In a long run with regrids, every particle sits in the co-moving cell of its
+    xi = x - s (y - L/2) (up to round-off at a face), the calendar and cell records stay
+    consistent, no pair overlaps, and there are fewer cell crossings per collision than with
+    the lab-frame cells of the same state."""
+    kw = dict(gamma_dot=0.12, e1=0.8, e2=0.8, T_init=1.0, seed=2)   # γ̇L/√T ~ 6
+    a, b = System(3000, **kw), System(3000, comoving=True, **kw)
+    cross, regrids = [], []
+    for s in (a, b):
+        s.run(n_collisions=3000)
+        s.read_acc()
+        for _ in range(4):
+            s.run(n_collisions=6000)
+            assert s.check_calendar() and s.min_distance() > 1.0 - 1e-9
+        acc = s.read_acc()
+        cross.append(acc[K.A_NCROSS] / acc[K.A_NCOLL])
+        regrids.append(acc[K.A_NREGRID])
+    assert regrids[0] == 0 and regrids[1] >= 2
+    s_t = float(b.fp[K.F_S0])
+    xi = b.pos[:, 0] - s_t * (b.pos[:, 1] - 0.5 * b.L)
+    assert np.all((xi > -1e-9) & (xi < b.L + 1e-9))
+    cx = b.cell % b.nc
+    far = np.abs(xi / b.ell - np.rint(xi / b.ell)) > 1e-9
+    np.testing.assert_array_equal(np.floor(xi / b.ell)[far].astype(int), cx[far])
+    print(f"crossings per collision: lab cells {cross[0]:.2f}, co-moving {cross[1]:.2f}")
+    assert cross[1] < 0.9 * cross[0]
+
+
+def test_comoving_bad_input_and_unsheared():
+    with pytest.raises(ValueError, match="comoving=True needs at least 9 cells"):
+        System(100, gamma_dot=0.1, comoving=True)
+    with pytest.raises(ValueError, match="comoving_tilt"):
+        System(2000, gamma_dot=0.1, comoving=True, comoving_tilt=0.7)
+    assert not System(2000, gamma_dot=0.0, comoving=True).comoving

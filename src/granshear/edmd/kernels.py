@@ -52,23 +52,24 @@ from numba import njit
 
 from granshear.restitution import e_step
 
-from .calendar import I_TOP as CQ_TOP, cq_build, cq_update, cq_update_inline
+from .calendar import F_W as CQ_W, I_TOP as CQ_TOP, cq_build, cq_update, cq_update_inline
 
 # fp indices
-F_L, F_ELL, F_GD, F_F0, F_E1, F_E2, F_VC, F_GDL, F_TNOW, F_TEPOCH = range(10)
-N_FP = 10
+F_L, F_ELL, F_GD, F_F0, F_E1, F_E2, F_VC, F_GDL, F_TNOW, F_TEPOCH, F_S0, F_SMAX = range(12)
+N_FP = 12
 # ip indices
-I_N, I_NC, I_J, I_SNEXT, I_NCOLL, I_NLOG, I_LOGCAP, I_BAD, I_TAG = range(9)
-N_IP = 9
+I_N, I_NC, I_J, I_SNEXT, I_NCOLL, I_NLOG, I_LOGCAP, I_BAD, I_TAG, I_CM = range(10)
+N_IP = 10
 # acc indices: kinetic integrals sum m int V_a V_b dt; collisional virial sum m dv1_a r12_b
 A_KXX, A_KYY, A_KZZ, A_KXY, A_CXX, A_CYY, A_CZZ, A_CXY, A_ELOST, A_NCOLL, A_NABOVE, \
-    A_NCROSS, A_NSHIFT, A_NINVALID, A_KYZ, A_KXZ = range(16)
-N_ACC = 16
+    A_NCROSS, A_NSHIFT, A_NINVALID, A_KYZ, A_KXZ, A_NREGRID = range(17)
+N_ACC = 17
 
 # status codes returned by run_events
 ST_TSTOP, ST_MAXCOLL, ST_MAXEVENTS, ST_COLLAPSE, ST_COINCIDENT = 0, 1, 2, -1, -2
 OFF_ALL, OFF_FACE, OFF_UNION, N_OFFS = 0, 27, 81, 81 + 27 * 20   # see neighbour_offsets
 NEAR_MIN_NC = 6       # interior fast path only if raw differences within 3 cells are < L/2
+CM_MIN_NC = 9         # co-moving cells: raw differences 2 ell (1 + s_max) < L/2 (see cm_cells)
 PADB = 1024           # cells per side must stay below this (pad_set packs 3 coordinates in 10 bits)
 KC = 4                # integers per cell record: count + 3 members (see the module docstring)
 
@@ -374,6 +375,70 @@ def crossing_time(i, t, pos, vel, cx, cy, cz, ell):
     if best < 0.0:
         best = 0.0
     return t + best, d
+
+
+@njit(cache=True, inline="always", _nrt=False)
+def crossing_time_cm(i, t, pos, cx, cy, cz, ell, s, gd, yc):
+    """crossing_time for co-moving cells (see cm_cells): the x faces are the planes
+    xi = x - s(t) (y - yc) = cx ell, (cx + 1) ell of the sheared frame, s(t) = s + gd (t' - t),
+    so xi(t + u) = xi + w u - gd v_y u^2 with w = v_x - gd (y - yc) - s v_y (the peculiar
+    velocity less the tilt's share): one quadratic root, the first exit (xi leaving the cell
+    through a face). xi is clamped into the cell first, so a particle that round-off left a
+    hair outside the face it just crossed does not cross back at once (it does only when it
+    moves back). y and z as in crossing_time."""
+    best = INF
+    d = -1
+    for a in range(1, 3):
+        ca = cy if a == 1 else cz
+        v = pos[U(i), 3 + a]
+        up = v > 0.0
+        edge = (ca + 1) * ell if up else ca * ell
+        dt = (edge - pos[U(i), a]) / v if v != 0.0 else INF
+        da = 2 * a if up else 2 * a + 1
+        if dt < best:
+            d = da
+        best = min(dt, best)
+    vy = pos[U(i), 4]
+    yr = pos[U(i), 1] - yc
+    lo = cx * ell
+    hi = lo + ell
+    xi = min(max(pos[U(i), 0] - s * yr, lo), hi)
+    w = pos[U(i), 3] - gd * yr - s * vy
+    a2 = -2.0 * gd * vy                   # d^2 xi / dt^2
+    # the first exit: moving up, through hi if it gets there, else back through lo (a2 < 0);
+    # moving down, through lo if it gets there, else back through hi (a2 > 0). One root,
+    # chosen with selects (the cases are coin flips), citardauq where the sum cancels
+    up = (w > 0.0) | ((w == 0.0) & (a2 > 0.0))
+    dh = w * w + 2.0 * a2 * (hi - xi)
+    dl = w * w - 2.0 * a2 * (xi - lo)
+    reach = (dh >= 0.0) if up else (dl >= 0.0)
+    face_hi = up == reach
+    sq = math.sqrt(max(dh if face_hi else dl, 0.0))
+    num_r = 2.0 * (hi - xi) if up else 2.0 * (lo - xi)
+    den_r = w + sq if up else w - sq
+    num_b = -(sq + w) if up else sq - w
+    num = num_r if reach else num_b
+    den = den_r if reach else a2
+    th = num / den
+    # at rest on a face (0/0): it leaves at once if accelerated (out of the face: the root
+    # chosen), never if not; -inf: at rest in xi
+    th = th if th >= 0.0 else (INF if (th < 0.0) | (a2 == 0.0) else 0.0)
+    dx_ = 0 if face_hi else 1
+    if th < best:
+        d = dx_
+    best = min(th, best)
+    if best < 0.0:
+        best = 0.0
+    return t + best, d
+
+
+@njit(cache=True, inline="always", _nrt=False)
+def cross_time(i, t, pos, cx, cy, cz, ell, cm, fp):
+    """The next crossing of particle i (at t): crossing_time, or crossing_time_cm if cm."""
+    if cm:
+        return crossing_time_cm(i, t, pos, cx, cy, cz, ell, fp[F_S0] + fp[F_GD] * t,
+                                fp[F_GD], FRAME * fp[F_L])
+    return crossing_time(i, t, pos, pos, cx, cy, cz, ell)
 
 
 # --------------------------------------------------------------------------- scans
@@ -712,12 +777,139 @@ def le_delta(t, fp):
     return fp[F_L] * (f - math.floor(f))
 
 
+# --------------------------------------------------------------------------- co-moving cells
+# Cells that move with the flow (System(comoving=True)): the x faces are the planes of the
+# sheared frame xi = x - s (y - yc), s(t) = fp[F_S0] + gd t the tilt, |s| <= fp[F_SMAX]. A
+# particle then crosses x faces at the rate of xi' = V_x - s v_y, its peculiar velocity, instead
+# of the lab v_x. The tilt is s = strain mod 1, so the Lees–Edwards image of the box above
+# (x + delta, y + L) has xi + delta - s L = xi + (a multiple of L): in xi the box is plain
+# periodic, every row's neighbour rows are 3 aligned columns (j = -1), there is no column-shift
+# event, and a particle crossing y = L or 0 keeps its column. x is stored with xi in [0, L) (so
+# within an interior cell's neighbourhood the raw differences are the nearest image, as in the
+# lab-frame cells: |dx| < 2 ell (1 + s_max) < L/2 needs nc >= 9). When s reaches s_max the grid
+# is rebuilt at s - 2 s_max (regrid: O(N) plus a scan of every neighbourhood).
+@njit(cache=True, inline="always", _nrt=False)
+def regrid_time(fp):
+    """Epoch time at which the tilt s(t) = fp[F_S0] + gd t reaches +-s_max (the sign of gd)."""
+    gd = fp[F_GD]
+    sm = fp[F_SMAX] if gd > 0.0 else -fp[F_SMAX]
+    return (sm - fp[F_S0]) / gd
+
+
+@njit(cache=True, _nrt=False)
+def cm_cells(pos, cells, link, fp, ip, t, keep_yz):
+    """Co-moving cell records at time t (all particles at t): x moved by a multiple of L so that
+    xi = x - s(t) (y - yc) is in [0, L), cx from xi; cy, cz from y, z (keep_yz: from the packed
+    coordinates, which the y and z crossings keep exact). Direction -1 until the crossings are
+    predicted."""
+    L = fp[F_L]
+    ell = fp[F_ELL]
+    nc = ip[I_NC]
+    yc = FRAME * L
+    s_t = fp[F_S0] + fp[F_GD] * t
+    ov = overflow_slot(cells, 0)
+    cells[:ov] = 0
+    cells[ov:] = -1
+    for i in range(pos.shape[0]):
+        xi = pos[i, 0] - s_t * (pos[i, 1] - yc)
+        sh = L * math.floor(xi / L)
+        pos[i, 0] -= sh
+        xi -= sh
+        cx = min(max(int(xi / ell), 0), nc - 1)
+        if keep_yz:
+            _, cy, cz, _ = pad_cell(i, pos)
+        else:
+            cy = min(max(int(pos[i, 1] / ell), 0), nc - 1)
+            cz = min(max(int(pos[i, 2] / ell), 0), nc - 1)
+        pad_set(i, cx, cy, cz, -1, pos)
+        cell_insert(i, cx + nc * (cy + nc * cz), cells, link)
+
+
+@njit(cache=True, _nrt=False, error_model="numpy")
+def regrid(t, pos, cells, link, tcol, pcol, ccol, tcell, count, key, cqi, cqf, ci, fp, ip,
+           acc, buf, cand, tb, offs):
+    """The tilt reached s_max at t: every particle streamed to t, s -= 2 s_max (an integer: the
+    box stays periodic in xi), cells rebuilt, crossings re-predicted, calendar rebuilt with its
+    width, and every pair of particles in neighbouring new cells predicted once (each keeps its
+    candidate: a predicted collision stays valid; the new pairs can only bring an earlier one)."""
+    N = ip[I_N]
+    nc = ip[I_NC]
+    L = fp[F_L]
+    gd = fp[F_GD]
+    ell = fp[F_ELL]
+    for i in range(N):
+        stream(i, t, pos, pos, pos, gd, FRAME * L, acc)
+    fp[F_S0] -= 2.0 * fp[F_SMAX] if gd > 0.0 else -2.0 * fp[F_SMAX]
+    cm_cells(pos, cells, link, fp, ip, t, True)
+    for i in range(N):
+        cx, cy, cz, _ = pad_cell(i, pos)
+        tc, dc = cross_time(i, t, pos, cx, cy, cz, ell, True, fp)
+        tcell[i] = tc
+        pad_set(i, cx, cy, cz, dc, pos)
+        key[i] = min(tcol[i], tc)
+    key[N] = max(regrid_time(fp), t)
+    cq_build(key, cqi, cqf, ci, cqf[CQ_W])
+    delta = le_delta(t, fp)
+    gdL = fp[F_GDL]
+    # every pair of neighbouring cells once: cell by cell, its members against the 13 cells of
+    # a half neighbourhood and the members before them in the cell itself (take_hits updates
+    # both partners, so each pair is computed once)
+    for cz in range(nc):
+        for cy in range(nc):
+            for cx in range(nc):
+                c = cx + nc * (cy + nc * cz)
+                if cells[c * KC] == 0:
+                    continue
+                nh = 0
+                for dy in range(2):
+                    for dx in range(-1, 2):
+                        for dz in range(-1, 2):
+                            if (dy == 0) & ((dx < 0) | ((dx == 0) & (dz <= 0))):
+                                continue
+                            buf[nh] = wrapc(cx + dx, nc) + nc * (wrapc(cy + dy, nc)
+                                                                 + nc * wrapc(cz + dz, nc))
+                            nh += 1
+                buf[nh] = c
+                mh = gather_members(0, buf, 0, nh, cells, link, cand, 0)
+                m = gather_members(0, buf, nh, 1, cells, link, cand, mh)
+                for p in range(mh, m):
+                    i = cand[p]
+                    contact_times(i, p, cand, t, delta, pos, L, gdL, tb, 6)
+                    take_hits(i, p, cand, tb, 6, tcol, pcol, ccol, count, key, cqi, cqf, ci)
+                    if tcol[i] < key[i]:
+                        key[i] = tcol[i]
+                        cq_update(i, key, cqi, cqf, ci)
+    acc[A_NREGRID] += 1.0
+
+
 # --------------------------------------------------------------------------- event loop
 @njit(cache=True, _nrt=False, error_model="numpy")
 def run_events(pos, vel, tloc, cells, link, tcol, pcol, ccol, tcell, count,
                key, cqi, cqf, ci, lastt, rapid, fp, ip, acc, logbuf, img, buf, cand, tb,
                stamp, offs, t_stop, max_coll, max_events):
+    """The event loop with lab-frame cells (see events)."""
+    return events(pos, vel, tloc, cells, link, tcol, pcol, ccol, tcell, count, key, cqi, cqf,
+                  ci, lastt, rapid, fp, ip, acc, logbuf, img, buf, cand, tb, stamp, offs,
+                  t_stop, max_coll, max_events, False)
+
+
+@njit(cache=True, _nrt=False, error_model="numpy")
+def run_events_cm(pos, vel, tloc, cells, link, tcol, pcol, ccol, tcell, count,
+                  key, cqi, cqf, ci, lastt, rapid, fp, ip, acc, logbuf, img, buf, cand, tb,
+                  stamp, offs, t_stop, max_coll, max_events):
+    """The event loop with co-moving cells (see events, cm_cells)."""
+    return events(pos, vel, tloc, cells, link, tcol, pcol, ccol, tcell, count, key, cqi, cqf,
+                  ci, lastt, rapid, fp, ip, acc, logbuf, img, buf, cand, tb, stamp, offs,
+                  t_stop, max_coll, max_events, True)
+
+
+@njit(inline="always", _nrt=False, error_model="numpy")
+def events(pos, vel, tloc, cells, link, tcol, pcol, ccol, tcell, count,
+           key, cqi, cqf, ci, lastt, rapid, fp, ip, acc, logbuf, img, buf, cand, tb,
+           stamp, offs, t_stop, max_coll, max_events, cm):
     """Process events in time order until t_stop, max_coll collisions or max_events events.
+    cm: co-moving cells (cm_cells), a constant of each of the two compiled loops run_events and
+    run_events_cm, inlined there, so that neither carries the other's branches.
 
     img (6 doubles), buf (64 ints), cand (N + 8 int32), tb (8 x (N + 8) doubles: staging rows and
     contact times, see contact_times) and stamp (one int32 per cell, see scan_two) are scratch
@@ -750,7 +942,11 @@ def run_events(pos, vel, tloc, cells, link, tcol, pcol, ccol, tcell, count,
             return ST_MAXEVENTS
         nev += 1
         fp[F_TNOW] = t
-        j = ip[I_J] if sheared else -1
+        j = ip[I_J] if (sheared and not cm) else -1
+        if cm and e == N:
+            regrid(t, pos, cells, link, tcol, pcol, ccol, tcell, count, key, cqi, cqf, ci,
+                   fp, ip, acc, buf, cand, tb, offs)
+            continue
         if e == N:
             # ---------------- Lees–Edwards column shift: new cross-boundary neighbour column
             j = (ip[I_J] + 1) % nc
@@ -796,17 +992,38 @@ def run_events(pos, vel, tloc, cells, link, tcol, pcol, ccol, tcell, count,
             full = False
             if (nca >= 0) & (nca < nc):
                 # the common move (no periodic wrap), written without a branch on d: the six
-                # directions are coin flips for the branch predictor
-                pos[U(i), U(ax)] = (ca + 1 - neg) * ell
+                # directions are coin flips for the branch predictor. (Co-moving cells: an x
+                # face is no plane x = const, x stays.)
+                xe = (ca + 1 - neg) * ell
+                pos[U(i), U(ax)] = pos[U(i), U(ax)] if (cm & (ax == 0)) else xe
                 cx += sg * (ax == 0)
                 cy += sg * (ax == 1)
                 cz += sg * (ax == 2)
             elif d == 0:
                 cx = 0
-                pos[i, 0] = 0.0
+                pos[i, 0] = pos[i, 0] - L if cm else 0.0
             elif d == 1:
                 cx = nc - 1
-                pos[i, 0] = L
+                pos[i, 0] = pos[i, 0] + L if cm else L
+            elif cm and d >= 2 and d <= 3:
+                # co-moving cells across y = L or 0: the image's xi is the particle's xi up to a
+                # multiple of L (cm_cells), so it keeps its column and the new face is a row
+                s_t = fp[F_S0] + gd * t
+                yold = pos[i, 1]
+                xi_old = pos[i, 0] - s_t * (yold - yc)
+                if d == 2:
+                    cy = 0
+                    ynew = 0.0
+                    x = pos[i, 0] - le_delta(t, fp)
+                    pos[i, 3] -= gdL
+                else:
+                    cy = nc - 1
+                    ynew = L
+                    x = pos[i, 0] + le_delta(t, fp)
+                    pos[i, 3] += gdL
+                pos[i, 1] = ynew
+                x -= L * np.rint((x - s_t * (ynew - yc) - xi_old) / L)
+                pos[i, 0] = x
             elif d == 4:
                 cz = 0
                 pos[i, 2] = 0.0
@@ -840,7 +1057,7 @@ def run_events(pos, vel, tloc, cells, link, tcol, pcol, ccol, tcell, count,
             cn = cx + nc * (cy + nc * cz)
             cell_remove(i, c_old, cells, link)
             cell_insert(i, cn, cells, link)
-            tc, dc = crossing_time(i, t, pos, vel, cx, cy, cz, ell)
+            tc, dc = cross_time(i, t, pos, cx, cy, cz, ell, cm, fp)
             tcell[U(i)] = tc
             pad_set(i, cx, cy, cz, dc, pos)
             if interior(cx, cy, cz, nc):
@@ -938,11 +1155,11 @@ def run_events(pos, vel, tloc, cells, link, tcol, pcol, ccol, tcell, count,
         tcol[U(i)] = INF
         tcol[U(k)] = INF
         cx, cy, cz, _ = pad_cell(i, pos)
-        tc, dc = crossing_time(i, t, pos, vel, cx, cy, cz, ell)
+        tc, dc = cross_time(i, t, pos, cx, cy, cz, ell, cm, fp)
         tcell[U(i)] = tc
         pad_set(i, cx, cy, cz, dc, pos)
         cx, cy, cz, _ = pad_cell(k, pos)
-        tc, dc = crossing_time(k, t, pos, vel, cx, cy, cz, ell)
+        tc, dc = cross_time(k, t, pos, cx, cy, cz, ell, cm, fp)
         tcell[U(k)] = tc
         pad_set(k, cx, cy, cz, dc, pos)
         scan_two(i, k, t, delta, pos, cells, link, tcol, pcol, ccol, count, key,
@@ -1088,17 +1305,20 @@ def predict_all(pos, vel, tloc, cells, link, tcol, pcol, ccol, tcell, count,
     L = fp[F_L]
     gd = fp[F_GD]
     sheared = gd != 0.0
-    j = ip[I_J] if sheared else -1
+    cm = ip[I_CM] != 0
+    j = ip[I_J] if (sheared and not cm) else -1
     delta = le_delta(t, fp) if sheared else 0.0
     buf = np.empty(64, np.int64)
     for i in range(N):
         tcol[i] = INF
         cx, cy, cz, _ = pad_cell(i, pos)
-        tc, dc = crossing_time(i, t, pos, vel, cx, cy, cz, fp[F_ELL])
+        tc, dc = cross_time(i, t, pos, cx, cy, cz, fp[F_ELL], cm, fp)
         tcell[i] = tc
         pad_set(i, cx, cy, cz, dc, pos)
         key[i] = INF
-    if sheared:
+    if cm:
+        key[N] = max(regrid_time(fp), t)
+    elif sheared:
         tsh = (ip[I_SNEXT] - fp[F_F0] * nc) / (gd * nc)
         key[N] = tsh if tsh > t else t
     else:

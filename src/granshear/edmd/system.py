@@ -111,6 +111,14 @@ class System:
                      (hugepage_arena; the trajectory is the same bit for bit). Off by default:
                      measured at N = 10^5, 1.09 and 1.33 elastic, 0.99 on the lower branch;
                      0.98 at N = 10^4 (docs/edmd.md)
+    comoving         : cells that move with the shear flow (kernels.cm_cells): their x faces
+                     are planes of the sheared frame xi = x - s (y - L/2), tilt s = strain mod 1
+                     kept within +-comoving_tilt, so cell crossings come from the peculiar
+                     velocities only; the grid is rebuilt whenever the tilt reaches
+                     comoving_tilt (every 2 comoving_tilt of strain). Needs >= 9 cells per side;
+                     off when gamma_dot = 0. The trajectory differs from the lab-frame cells'
+                     at round-off (same physics)
+    comoving_tilt    : 0.5 (default) or 1.0, see comoving
     relabel          : collisions per particle between renumberings of the particles in cell
                      order (at a sync; kernels.relabel), 0 = never (default: measured, it does
                      not pay on this machine even at N = 10^5, see docs/edmd.md). Off while
@@ -125,10 +133,14 @@ class System:
                  cell_size: float | None = None, strain=0.0, positions=None, velocities=None,
                  box: float | None = None, log_collisions: int = 0,
                  relabel: float = 0.0, hugepages: bool = False,
-                 interleave: bool | None = None):
+                 interleave: bool | None = None, comoving: bool = False,
+                 comoving_tilt: float = 0.5):
         if not (float(relabel) >= 0.0):
             raise ValueError(f"relabel must be >= 0 (collisions per particle between "
                              f"renumberings; 0 = never), got {relabel!r}")
+        if comoving_tilt not in (0.5, 1.0):
+            raise ValueError(f"comoving_tilt must be 0.5 or 1.0 (the largest tilt of the "
+                             f"co-moving cells), got {comoving_tilt!r}")
         if hugepages and interleave:
             raise ValueError("hugepages=True and interleave=True cannot be combined "
                              "(the arena copies contiguous arrays only)")
@@ -154,6 +166,11 @@ class System:
         nc = max(5, int(L / target))
         nc = min(nc, int(L))            # cells may not be smaller than d
         nc = min(nc, K.PADB - 1)        # the packed cell coordinates (kernels.pad_set)
+        self.comoving = bool(comoving) and float(gamma_dot) != 0.0
+        if self.comoving and nc < K.CM_MIN_NC:
+            raise ValueError(f"comoving=True needs at least {K.CM_MIN_NC} cells per side "
+                             f"(L / cell_size), got {nc} (n_particles = {N}, phi = {phi}, "
+                             f"cell_size = {target}): use more particles or smaller cells")
         self.nc = nc
         self.ell = L / nc
         self.seed = seed
@@ -243,6 +260,10 @@ class System:
         ip[K.I_J] = jc
         ip[K.I_SNEXT] = jc + 1
         ip[K.I_LOGCAP] = int(log_collisions)
+        if self.comoving:
+            ip[K.I_CM] = 1
+            fp[K.F_SMAX] = float(comoving_tilt)
+            fp[K.F_S0] = f0 - round(f0)          # the tilt: strain mod 1, in [-1/2, 1/2]
         self._img = np.zeros(6)                  # scratch of run_events (allocates nothing)
         self._buf = np.zeros(64, np.int64)
         self._stamp = np.zeros(nc ** 3, np.int32)
@@ -251,7 +272,10 @@ class System:
         # int16 records (8 bytes: eight cells per cache line) while ids fit, else int32: at
         # N = 10^4 that is 140 kB less of a working set at the L2's edge
         self.cells = np.zeros(nc ** 3 * (K.KC + 1), K.cell_dtype(N))
-        K.build_cells(self.R, self.cells, self.link, self.ell, nc)
+        if self.comoving:
+            K.cm_cells(self.R, self.cells, self.link, self.fp, self.ip, 0.0, False)
+        else:
+            K.build_cells(self.R, self.cells, self.link, self.ell, nc)
         self.relabel_every = 0.0 if log_collisions else float(relabel)
         self.label = np.arange(N, dtype=np.int32)
         self._relabelled = False
@@ -289,7 +313,7 @@ class System:
     # ------------------------------------------------------------------ driving
     def advance(self, t_stop: float, max_coll: int, max_events: int = 2 ** 62) -> int:
         """Run events until epoch time t_stop or max_coll collisions; no sync. Returns status."""
-        st = K.run_events(self.R, self.R, self.R, self.cells, self.link, self.tcol,
+        st = (K.run_events_cm if self.comoving else K.run_events)(self.R, self.R, self.R, self.cells, self.link, self.tcol,
                           self.pcol, self.ccol, self.tcell, self.count, self.key,
                           self.cqi, self.cqf, self.ci, self.lastt, self.rapid, self.fp, self.ip,
                           self.acc, self.logbuf, self._img, self._buf, self._cand,
@@ -327,7 +351,10 @@ class System:
         self.fp[K.F_F0] = f - fl
         self.strain_periods += int(fl)
         self.ip[K.I_SNEXT] -= int(fl) * self.nc
-        if self.gamma_dot != 0.0:
+        if self.comoving:
+            self.fp[K.F_S0] += self.gamma_dot * t
+            self.key[self.N] = max(float(K.regrid_time(self.fp)), 0.0)
+        elif self.gamma_dot != 0.0:
             nc = self.nc
             tsh = (self.ip[K.I_SNEXT] - self.fp[K.F_F0] * nc) / (self.gamma_dot * nc)
             self.key[self.N] = max(tsh, 0.0)
@@ -435,9 +462,12 @@ class System:
             raise RuntimeError("state not synced: call sync() first")
 
     def positions(self) -> np.ndarray:
-        """Positions in the original particle order."""
+        """Positions in the original particle order (x folded into [0, L))."""
         self._check_synced()
-        return self._original_order(self.pos).copy()
+        p = self._original_order(self.pos).copy()
+        if self.comoving:           # co-moving cells store x with xi = x - s (y - L/2) in [0, L)
+            p[:, 0] -= self.L * np.floor(p[:, 0] / self.L)
+        return p
 
     def velocities(self) -> np.ndarray:
         """Lab-frame velocities in the original particle order."""

@@ -119,15 +119,17 @@ class Engine:
         from granshear.edmd import kernels as K
         a = self.s.acc
         nc = a[K.A_NCOLL]
-        # crossings come at rate sum_a <|v_a|> / ell; cells co-moving with the flow would see
-        # the peculiar <|V_x|> instead of the lab <|v_x|>: the streaming share of the crossings
+        # crossings come at rate sum_a <|v_a|> / ell; cells co-moving with the flow see the
+        # peculiar <|V_x|> instead of the lab <|v_x|>: the streaming share of the lab cells'
+        # crossings (System(comoving=...), on by default from N = 10^4, removes it)
         lab = np.abs(self.s.velocities()).mean(axis=0)
         pec = np.abs(self.s.peculiar_velocities()).mean(axis=0)
         return dict(streaming_share_of_crossings=float((lab[0] - pec[0]) / lab.sum()),
                     events_per_collision=(a[K.A_NCOLL] + a[K.A_NCROSS] + a[K.A_NINVALID]
                                           + a[K.A_NSHIFT]) / nc,
                     crossings_per_collision=a[K.A_NCROSS] / nc,
-                    stale_per_collision=a[K.A_NINVALID] / nc, T_end=self.s.temperature())
+                    stale_per_collision=a[K.A_NINVALID] / nc, T_end=self.s.temperature(),
+                    comoving_cells=bool(getattr(self.s, "comoving", False)))
 
 
 def median_range(xs):

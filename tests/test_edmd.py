@@ -138,19 +138,21 @@ def test_offset_after_strain_1e6():
 
 
 # ----------------------------------------------------------------------------- cells vs brute force
-@pytest.mark.parametrize("cell_size", [None, 1.0])
+@pytest.mark.parametrize("cell_size,comoving", [(None, False), (1.0, False), (1.0, True)])
 @pytest.mark.parametrize("gd,e1,e2,strain", [(0.0, 1.0, 1.0, 0.0), (0.5, 1.0, 1.0, 0.37),
                                               (0.6, 0.8, 0.95, (10**9, 0.9)),
                                               (1.5, 0.9, 0.9, 0.0)])
-def test_cells_match_brute_force_reference(gd, e1, e2, strain, cell_size):
+def test_cells_match_brute_force_reference(gd, e1, e2, strain, cell_size, comoving):
     """Same collision sequence (pairs, times, impact speeds) as the O(N^2 * 27 images) reference,
     until chaos amplifies round-off (differences grow from 1e-16 exponentially). cell_size=1:
-    14 cells per side, so most scans take the interior fast path (offsets table, no images)."""
+    14 cells per side, so most scans take the interior fast path (offsets table, no images);
+    also with co-moving cells (8-13 regrids in these runs)."""
     N, M = 60, 150
     s = System(N, gamma_dot=gd, e1=e1, e2=e2, T_init=1.0, seed=3, log_collisions=M,
-               strain=strain, cell_size=cell_size)
+               strain=strain, cell_size=cell_size, comoving=comoving)
     assert (s.nc >= K.NEAR_MIN_NC) == (cell_size is not None)
-    pos0, vel0, f0 = s.pos.copy(), s.vel.copy(), float(s.fp[K.F_F0])
+    assert s.comoving == (comoving and gd != 0.0)
+    pos0, vel0, f0 = s.positions(), s.vel.copy(), float(s.fp[K.F_F0])
     s.run(n_collisions=M)
     log = s.collision_log()
     ref = np.zeros((M, 4))

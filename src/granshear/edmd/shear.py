@@ -42,7 +42,7 @@ from . import kernels as K
 from .system import System, chi_cs, enskog_collision_frequency
 
 _ALLOWED_EXTRA = ("cell_size", "sample_dt", "n_bins", "log_every", "keep_series", "progress_desc",
-                  "max_samples")
+                  "max_samples", "comoving")
 MAX_PARTICLES = 10_000_000
 MAX_CPP = 1e9
 
@@ -91,6 +91,11 @@ def run_options(extra: dict, N: int, T_init: float, phi: float) -> dict:
     if cell_size is not None:
         cell_size = drive.check_range("cell_size", cell_size, 1.0, 1e6, lo_open=False)
     opt["cell_size"] = cell_size
+    comoving = extra.get("comoving", None)
+    if comoving not in (None, True, False):
+        raise ValueError(f"comoving must be None (the System's default), True or False, "
+                         f"got {comoving!r}")
+    opt["comoving"] = comoving
     n_bins = extra.get("n_bins", None)
     if n_bins is None:
         n_bins = int(max(4, min(16, N // 50)))
@@ -278,7 +283,7 @@ class ShearRun:
         self.flags: list[str] = []
         self.t0 = time.perf_counter()
         self.sys = System(N, phi=phi, gamma_dot=gamma_dot, e1=law.e1, e2=law.e2, T_init=T_init,
-                          seed=seed, cell_size=opt["cell_size"])
+                          seed=seed, cell_size=opt["cell_size"], comoving=opt["comoving"])
         self.V = self.sys.L ** 3
         # a box smaller than a mean free path is a Knudsen gas, not the uniform dilute state of
         # the theory (at φ = 0.01: N below ~30); the run goes on, but says so
@@ -507,7 +512,8 @@ def run_shear(e1, e2, gamma_dot, *, n_particles, collisions_per_particle, phi=0.
         (:class:`granshear.checkpoint.CheckpointMismatch`). See :mod:`granshear.checkpoint`
     extra keywords: cell_size (target cell side in d), sample_dt (time per sample), n_bins (y
         profile bins), log_every (s), keep_series (put the per-sample series in extra),
-        progress_desc, max_samples
+        progress_desc, max_samples, comoving (cells that move with the flow: None = the
+        System's default, True, False)
 
     Raises InelasticCollapseError (a RuntimeError) when the event rate diverges.
     """

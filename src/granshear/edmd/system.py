@@ -43,6 +43,10 @@ _HP = 2 << 20          # bytes of a transparent huge page
 #: at N = 108000, 1.015 at 10976 on the lower branch, see docs/edmd.md)
 INTERLEAVE_MIN_N = 20_000
 
+#: System(comoving=None) uses co-moving cells from this N on (measured: 1.09-1.10 at N = 10976,
+#: 1.45 at 108000 on strongly sheared states; 0.98 [0.90, 1.08] at 2000, see docs/edmd.md)
+COMOVING_MIN_N = 10_000
+
 
 def hugepage_arena(arrays):
     """Copies of ``arrays`` in one anonymous mapping advised MADV_HUGEPAGE (each 64-byte aligned),
@@ -117,7 +121,9 @@ class System:
                      velocities only; the grid is rebuilt whenever the tilt reaches
                      comoving_tilt (every 2 comoving_tilt of strain). Needs >= 9 cells per side;
                      off when gamma_dot = 0. The trajectory differs from the lab-frame cells'
-                     at round-off (same physics)
+                     at round-off (same physics). Default (None): on from N = COMOVING_MIN_N
+                     (measured 1.09-1.10 at N = 10976, 1.45 at 108000 on strongly sheared
+                     states, within noise of the lab-frame cells at 2000; docs/edmd.md)
     comoving_tilt    : 0.5 (default) or 1.0, see comoving
     relabel          : collisions per particle between renumberings of the particles in cell
                      order (at a sync; kernels.relabel), 0 = never (default: measured, it does
@@ -133,7 +139,7 @@ class System:
                  cell_size: float | None = None, strain=0.0, positions=None, velocities=None,
                  box: float | None = None, log_collisions: int = 0,
                  relabel: float = 0.0, hugepages: bool = False,
-                 interleave: bool | None = None, comoving: bool = False,
+                 interleave: bool | None = None, comoving: bool | None = None,
                  comoving_tilt: float = 0.5):
         if not (float(relabel) >= 0.0):
             raise ValueError(f"relabel must be >= 0 (collisions per particle between "
@@ -166,6 +172,8 @@ class System:
         nc = max(5, int(L / target))
         nc = min(nc, int(L))            # cells may not be smaller than d
         nc = min(nc, K.PADB - 1)        # the packed cell coordinates (kernels.pad_set)
+        if comoving is None:
+            comoving = N >= COMOVING_MIN_N and nc >= K.CM_MIN_NC
         self.comoving = bool(comoving) and float(gamma_dot) != 0.0
         if self.comoving and nc < K.CM_MIN_NC:
             raise ValueError(f"comoving=True needs at least {K.CM_MIN_NC} cells per side "

@@ -768,3 +768,7 @@ def test_comoving_bad_input_and_unsheared():
     with pytest.raises(ValueError, match="comoving_tilt"):
         System(2000, gamma_dot=0.1, comoving=True, comoving_tilt=0.7)
     assert not System(2000, gamma_dot=0.0, comoving=True).comoving
+    from granshear.edmd.system import COMOVING_MIN_N
+    assert System(COMOVING_MIN_N, gamma_dot=0.05, seed=1).comoving      # the default
+    assert not System(COMOVING_MIN_N - 1, gamma_dot=0.05, seed=1).comoving
+    assert not System(COMOVING_MIN_N, gamma_dot=0.0, seed=1).comoving

@@ -43,8 +43,8 @@ _HP = 2 << 20          # bytes of a transparent huge page
 #: at N = 108000, 1.015 at 10976 on the lower branch, see docs/edmd.md)
 INTERLEAVE_MIN_N = 20_000
 
-#: System(comoving=None) uses co-moving cells from this N on (measured: 1.09-1.10 at N = 10976,
-#: 1.45 at 108000 on strongly sheared states; 0.98 [0.90, 1.08] at 2000, see docs/edmd.md)
+#: System(comoving=None) uses co-moving cells from this N on (measured: 1.0-1.1 at N = 10976,
+#: 1.38-1.45 at 108000 on strongly sheared states; 0.98 [0.90, 1.08] at 2000, see docs/edmd.md)
 COMOVING_MIN_N = 10_000
 
 
@@ -122,7 +122,7 @@ class System:
                      comoving_tilt (every 2 comoving_tilt of strain). Needs >= 9 cells per side;
                      off when gamma_dot = 0. The trajectory differs from the lab-frame cells'
                      at round-off (same physics). Default (None): on from N = COMOVING_MIN_N
-                     (measured 1.09-1.10 at N = 10976, 1.45 at 108000 on strongly sheared
+                     (measured 1.0-1.1 at N = 10976, 1.38-1.45 at 108000 on strongly sheared
                      states, within noise of the lab-frame cells at 2000; docs/edmd.md)
     comoving_tilt    : 0.5 (default) or 1.0, see comoving
     relabel          : collisions per particle between renumberings of the particles in cell

@@ -1,5 +1,6 @@
 """Block averages, steady-state detection, atomic writes and provenance."""
 import json
+import math
 import os
 
 import numpy as np
@@ -94,15 +95,72 @@ def test_ratio_sem_is_ratio_of_sums():
     assert r == pytest.approx(6.0 / 4.0) and e >= 0
 
 
-def test_relaxation_floor_constant_e_and_fold():
-    """τ = 1/(2 s ζ): s = 1/2 at constant e (τ = 1/ζ); at a fold of the S-shape s = 0 -> floor 0.05."""
-    from granshear.sshape import fold_points
-    floor, tau, s = stats.relaxation_floor(0.8, 0.8, 1.3, 0.2, 0.5)
-    assert s == pytest.approx(0.5) and tau == pytest.approx(1 / 0.2) and floor == pytest.approx(10.0)
-    fold = fold_points(0.8, 0.99)[0]
-    floor, tau, s = stats.relaxation_floor(0.8, 0.99, fold.T, 0.2, 0.5)
+def test_relaxation_floor_is_grads_slowest_eigenvalue():
+    """τ = theory.relaxation_time at this T scaled by ζ_theory/ζ_measured; s reported as before."""
+    from granshear import theory
+    zeta = 1.03 * float(theory.zeta(0.8, 0.8, 1.3))
+    floor, tau, s = stats.relaxation_floor(0.8, 0.8, 1.3, zeta, 0.5)
+    want = float(theory.relaxation_time(0.8, 0.8, 1.3)) / 1.03
+    assert tau == pytest.approx(want, rel=1e-12) and floor == pytest.approx(want / 0.5)
+    assert s == pytest.approx(0.5)
+    # at e = 0.8 the eigenvalue is ~1.28x the energy-balance estimate 1/(2 s zeta) = 1/zeta
+    assert 1.2 < tau * zeta < 1.35
+    # the EDMD passes its phi and chi: the same time at the same measured zeta
+    z2 = float(theory.zeta(0.8, 0.99, 0.62, 0.01, chi=1.03))
+    _, tau2, _ = stats.relaxation_floor(0.8, 0.99, 0.62, z2, 1.0, phi=0.01, chi=1.03)
+    assert tau2 == pytest.approx(float(theory.relaxation_time(0.8, 0.99, 0.62, chi=1.03)))
+
+
+def test_relaxation_floor_unstable_and_elastic_fall_back():
+    """On the unstable middle branch the eigenvalue is a growth time (negative): 1/(2 s ζ) with s
+    floored at 0.05; elastic: no cooling, the minimal floor."""
+    from granshear import theory
+    T_mid = 0.3                                    # (0.8, 0.99): between the folds' temperatures
+    assert float(theory.relaxation_time(0.8, 0.99, T_mid)) < 0
+    floor, tau, s = stats.relaxation_floor(0.8, 0.99, T_mid, 0.2, 0.5)
     assert s == 0.05 and tau == pytest.approx(1 / (2 * 0.05 * 0.2))
     assert stats.relaxation_floor(1.0, 1.0, 1.0, 0.0, 0.5)[0] == 0.5     # elastic: no cooling
+    assert stats.relaxation_floor(0.8, 0.8, 1.0, float("nan"), 0.5)[0] == 0.5
+
+
+def test_relaxation_floor_makes_short_run_bars_honest():
+    """T of a run at e = 0.8 relaxes with Grad's slowest eigenvalue at the run's T (measured in
+    DSMC and EDMD, benchmarks/bench_relaxation.py: integrated autocorrelation time 0.81-1.05 of
+    it). A steady part of 10 such times (AR(1), 400 runs): blocking finds no plateau and the
+    floor sets the bar. With this floor the mean squared bar is the exact variance of the mean
+    within 10 %; the energy-balance floor 1/(2 s ζ) = 1/ζ makes it ~25 % small."""
+    import math
+    from granshear import theory
+    T, dt = 1.3, 0.5
+    zeta = 1.03 * float(theory.zeta(0.8, 0.8, T))
+    floor, tau, _ = stats.relaxation_floor(0.8, 0.8, T, zeta, dt)
+    rho = math.exp(-1.0 / floor)                   # the true correlation time, in samples
+    n, K = int(10 * floor), 400
+    k = np.arange(1, n)
+    var_true = (1 + 2 * np.sum((1 - k / n) * rho ** k)) / n
+    rng = np.random.default_rng(11)
+    X = np.empty((K, n))
+    X[:, 0] = rng.standard_normal(K)
+    z = math.sqrt(1 - rho * rho) * rng.standard_normal((K, n))
+    for i in range(1, n):
+        X[:, i] = rho * X[:, i - 1] + z[:, i]
+
+    def bar2(fl):
+        return np.mean([stats.mean_sem(x, [], "T", fl, slow=True)[1] ** 2 for x in X]) / var_true
+
+    assert 0.9 < bar2(floor) < 1.15
+    assert bar2(1.0 / zeta / dt) < 0.82           # the former floor: too small
+
+
+def test_mean_sem_at_a_diverging_relaxation_time_stays_finite():
+    """At a fold of the S-shape τ diverges (here ~1e17): the bar is at most ~√2 x the spread."""
+    from granshear.sshape import fold_points
+    fold = fold_points(0.8, 0.99)[1]
+    floor, tau, _ = stats.relaxation_floor(0.8, 0.99, fold.T, 0.2, 0.5)
+    assert floor > 1e6
+    x = _ar1(400, 0.99, np.random.default_rng(4))
+    m, e = stats.mean_sem(x, [], "T", floor, slow=True)
+    assert math.isfinite(e) and e <= 1.5 * np.std(x, ddof=1)
 
 
 def test_detect_transient_finds_relaxation():

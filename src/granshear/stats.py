@@ -157,9 +157,10 @@ def mean_sem(x, flags: list, name: str, tau_floor: float = 0.5,
     itself uncertain by ~1/√(2(n_blocks−1))). For ``slow`` observables (T and those that follow
     it: ΔT, η, P_xy) also σ √(2 τ / n) with τ = max(Sokal's τ_int, tau_floor), which stays
     conservative when the steady part spans only a few relaxation times (near the folds of an
-    S-shape, where the relaxation of T is slowest); for series dominated by fast noise it
-    overestimates. Fewer than 32 samples: flagged ``too_few_samples:<name>``, the error from
-    even blocks (4 samples at least, else NaN).
+    S-shape, where the relaxation of T is slowest; τ at most the number of samples, so the bar
+    stays finite where τ diverges); for series dominated by fast noise it overestimates. Fewer
+    than 32 samples: flagged ``too_few_samples:<name>``, the error from even blocks (4 samples
+    at least, else NaN).
     """
     x = np.asarray(x, dtype=float)
     if x.size < 32:
@@ -172,7 +173,9 @@ def mean_sem(x, flags: list, name: str, tau_floor: float = 0.5,
         nb = int(min(20, max(4, x.size // max(2.0 * tau_floor, 1.0))))
         sem = max(sem, block_average(x, nb).sem)
         if slow:
-            tau = max(integrated_autocorrelation_time(x)[0], tau_floor)
+            # tau at most the series' length: a run shorter than its relaxation time (at a fold
+            # of the S-shape, where it diverges) has no independent samples, bar ~ its spread
+            tau = min(max(integrated_autocorrelation_time(x)[0], tau_floor), float(x.size))
             sem = max(sem, float(np.std(x, ddof=1) * math.sqrt(2.0 * tau / x.size)))
         flags.append(f"error_not_converged:{name}")
     return float(np.mean(x)), float(sem)
@@ -260,21 +263,37 @@ def collision_rates(n_coll, n_above, e_lost, heat, dt, N: int, flags: list,
     return res
 
 
-def relaxation_floor(e1: float, e2: float, T: float, zeta: float, dt_sample: float) -> tuple:
+def relaxation_floor(e1: float, e2: float, T: float, zeta: float, dt_sample: float, *,
+                     phi: float = 0.01, chi: float = 1.0) -> tuple:
     """(tau_floor in samples, tau_relax, s) for :func:`mean_sem`: the relaxation time of T at
-    fixed shear rate, τ = 1 / (2 s ζ), with s = d ln γ̇ / d ln T on Grad's curve at this T (1/2
-    for constant e, small near the folds of an S-shape; floored at 0.05) and ζ the measured
-    cooling rate. Elastic or undefined: s = 1/2."""
+    fixed shear rate and its slope s = d ln γ̇ / d ln T on Grad's curve at this T.
+
+    τ is the slowest eigenvalue of Grad's moment equations at this T
+    (:func:`granshear.theory.relaxation_time`, rate control, with the run's ``phi`` and ``chi``),
+    scaled by ζ_theory(T) / ζ (``zeta``: the measured cooling rate; τ ∝ 1/ζ at a fixed state).
+    Measured in DSMC and EDMD at (0.80, 0.99) near both folds and at constant e = 0.8
+    (benchmarks/bench_relaxation.py), the integrated autocorrelation time of T is 0.81–1.05 of
+    this τ, while the energy-balance estimate 1/(2 s ζ) is 0.75–0.96 of it on the lower branch
+    and at constant e (error bars up to ~13 % too small where the floor sets them). Where the
+    eigenvalue is not a finite positive time (a fold, an unstable state, elastic) the floor is
+    1/(2 s ζ) with s floored at 0.05. Elastic or undefined s: 1/2.
+    """
     from granshear import theory        # lazy: stats stays importable without the theory
     s = 0.5
+    tau = math.nan
     if not (e1 == e2 == 1.0) and T > 0:
         try:
             s = float(theory.dlog_gamma_dot_dlog_T(e1, e2, float(T)))
+            if zeta > 0:
+                with np.errstate(all="ignore"):
+                    tau = (float(theory.relaxation_time(e1, e2, float(T), phi=phi, chi=chi))
+                           * float(theory.zeta(e1, e2, float(T), phi, chi=chi)) / zeta)
         except (ValueError, FloatingPointError):
             pass
     if math.isnan(s):
         s = 0.5
     s = max(s, 0.05)
-    tau = 1.0 / (2.0 * s * zeta) if zeta > 0 else 0.0
+    if not (math.isfinite(tau) and tau > 0):
+        tau = 1.0 / (2.0 * s * zeta) if zeta > 0 else 0.0
     floor = max(0.5, tau / dt_sample) if dt_sample > 0 else 0.5
     return floor, tau, s

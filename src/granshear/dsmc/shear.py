@@ -33,13 +33,14 @@ def analyse_shear(tr: DSMCTrace, gamma_dot: float) -> dict:
     pyz = tr.P[:, 1] - tr.P[:, 2]
     i0, steady = steady_start((("T", T), ("eta", eta), ("dT", dT)), flags)
     sl = slice(i0, None)
-    # physical relaxation time of T at fixed γ̇: 1/(2 s ζ), s = d ln γ̇/d ln T (1/2 for constant e,
-    # small near the folds of an S-shape): a floor for the autocorrelation time in the errors
+    # physical relaxation time of T at fixed γ̇ (Grad's slowest eigenvalue at this T, scaled to the
+    # measured ζ; long near the folds of an S-shape): a floor for the autocorrelation time
     zeta_m = float(tr.e_loss[sl].sum() / (1.5 * tr.n_particles * tr.T_dt[sl].sum())) \
         if tr.T_dt[sl].sum() > 0 else math.nan
     dt_sample = float(np.mean(tr.dt[sl]))
     tau_floor, tau_relax, s_slope = relaxation_floor(tr.params["e1"], tr.params["e2"],
-                                                     float(np.mean(T[sl])), zeta_m, dt_sample)
+                                                     float(np.mean(T[sl])), zeta_m, dt_sample,
+                                                     phi=tr.params["phi"], chi=tr.params["chi"])
     res = {}
     # T and ΔT: σ √(2τ/n) with the relaxation floor when blocking finds no plateau. The stresses
     # follow T slowly under fast noise, and blocking can settle on a plateau of the fast part

@@ -139,9 +139,10 @@ def analyse(series: dict, N: int, V: float, gamma_dot: float, flags: list, e1: f
     el = float(np.sum(series["e_lost"][sl]))
     tdt = float(np.sum(T[sl] * dt[sl]))
     zeta_m = el / (1.5 * N * tdt) if tdt > 0 else math.nan
+    phi = N * math.pi / (6.0 * V)
     tau_floor, tau_relax, _ = relaxation_floor(
         e1, e2, float(np.mean(T[sl])) if T[sl].size else math.nan, zeta_m,
-        float(np.mean(dt[sl])) if dt[sl].size else 0.0)
+        float(np.mean(dt[sl])) if dt[sl].size else 0.0, phi=phi, chi=chi_cs(phi))
     res["tau_relax_T"] = tau_relax
     res["tau_floor_samples"] = tau_floor
     # T and the kinetic anisotropy are integrals of the kinetic energy over each sample: smooth,

@@ -16,6 +16,7 @@ class AR1Engine:
 
     name = "fake"
     min_samples = 10
+    min_steady_tau = 50.0
     gamma_dot = 0.1
 
     def __init__(self, sigma=0.05, tau=5.0, budget=10**6, seed=0, N=100):
@@ -109,6 +110,22 @@ def test_error_target_needs_steady_and_enough_relaxation_times():
     assert drive.ErrorTarget(0.01, ("T",)).met({**good, "eta": math.nan}, 10_000)
     # the next check is 15 % further on
     assert not t.due(11_000) and t.due(11_500)
+
+
+def test_minimum_length_is_the_engines():
+    """drive.run takes min_steady_tau from the engine: EDMD 20 relaxation times, DSMC 50. With a
+    target met at once (tiny noise) the minimum alone sets the stop."""
+    from granshear.dsmc.shear import ShearRun as DSMCRun
+    from granshear.edmd.shear import ShearRun as EDMDRun
+    assert EDMDRun.min_steady_tau == 20.0 and DSMCRun.min_steady_tau == 50.0
+    stops = {}
+    for m in (20.0, 50.0):
+        eng = AR1Engine(sigma=1e-5, tau=20.0, seed=2)
+        eng.min_steady_tau = m
+        assert drive.run(eng, rel_error=0.01).extra["error_target_reached"]
+        stops[m] = eng.n_samples
+    assert 20 * 20 <= stops[20.0] < 1.2 * 20 * 20
+    assert 50 * 20 <= stops[50.0] < 1.2 * 50 * 20
 
 
 def test_fixed_length_run_never_analyses_during_the_loop():

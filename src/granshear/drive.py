@@ -17,6 +17,9 @@ An engine object passed to :func:`run` (or :func:`sample`) has
     N, the collision cap of the run (N * collisions_per_particle) and the shear rate.
 ``min_samples``: int
     the fewest samples ``analyse`` can take (fewer: ``result(None)``).
+``min_steady_tau``: float
+    a run with a requested error does not stop before its steady part spans this many
+    relaxation times of T (:class:`ErrorTarget`; the engine's, from its measured honesty).
 ``n_collisions``: int, ``n_samples``: int
     collisions made and samples recorded so far.
 ``flags``: list[str]
@@ -149,15 +152,15 @@ class ErrorTarget:
     excluded). Checked at geometrically growing sample counts (every ``growth`` - 1 more samples,
     at least ``min_step``), so the analyses cost a fixed fraction of the run whatever its length.
     Never stops before the steady part holds ``min_steady`` samples and ``min_steady_tau``
-    relaxation times of T, nor while the analysis calls the run not steady or flags it
-    ``short_run`` (the DSMC's own test, 50 integrated autocorrelation times of T): below ~50
-    relaxation times the error bars can be too small by up to 2x (granshear.dsmc), and a stop
-    rule that reads them as often as this one stops exactly when they happen to be low. Measured
-    (benchmarks/bench_rel_error.py): with 20 relaxation times as the minimum the DSMC at e = 0.8,
-    gamma_dot* = 0.02 stopped at 0.5 % after 220-650 collisions per particle with a seed spread
-    1.95x its bars (8 seeds; one seed sat 5 bars high in a slow excursion that a fixed run of
-    1500 collisions per particle cut off as transient). ``quantities``: whose errors count (T only
-    at gamma_dot = 0, where there is no eta).
+    relaxation times of T (``tau_floor_samples`` of the analysis), nor while the analysis calls
+    the run not steady or flags it ``short_run`` (the DSMC's own test, 50 integrated
+    autocorrelation times of T, below which its bars can be up to 2x small). :func:`run` takes
+    the minimum from the engine: 20 for the EDMD, whose seed spread over 8 seeds was 0.83-0.85x
+    its bars at 1 % and 1.07-1.10x at 0.25 % with it (e = 0.8, gamma_dot* = 0.02,
+    benchmarks/bench_rel_error.py); 50 for the DSMC. A stop rule that reads the bars as often as
+    this one stops when they happen to be low, so the minimum keeps it off runs too short for
+    the bars to be trusted. ``quantities``: whose errors count (T only at
+    gamma_dot = 0, where there is no eta).
     """
 
     rel_error: float
@@ -260,7 +263,8 @@ def run(engine, rel_error: float | None = None, control=None, checkpoint=None):
     """
     target = None
     if rel_error is not None:
-        target = ErrorTarget(rel_error, ("T", "eta") if engine.gamma_dot > 0 else ("T",))
+        target = ErrorTarget(rel_error, ("T", "eta") if engine.gamma_dot > 0 else ("T",),
+                             min_steady_tau=engine.min_steady_tau)
     sampling = sample(engine, target, control, checkpoint)
     an = engine.analyse(engine.flags) if engine.n_samples >= engine.min_samples else None
     res = engine.result(an)

@@ -105,6 +105,9 @@ class ShearRun:
 
     name = "dsmc"
     min_samples = 1            # the analysis copes with any non-empty trace
+    # with rel_error: no stop before 50 relaxation times of T (the DSMC's bars are up to 2x small
+    # in shorter runs; the analysis flags short_run below 50 tau_int(T) as well)
+    min_steady_tau = 50.0
 
     def __init__(self, sysm, law, gamma_dot, phi, seed, T_init, T_grad, init_P, init, flags,
                  keep_trace):

@@ -11,8 +11,8 @@ Steady part: MSER-5 (:func:`granshear.stats.detect_transient`) on the T, eta and
 bars: the estimators of :mod:`granshear.stats` that the DSMC engine uses too.
 :func:`granshear.stats.mean_sem` for T and the kinetic anisotropy: Flyvbjerg–Petersen blocking
 when it reaches a plateau; otherwise (flagged) the larger of it, long blocks and σ √(2τ/n) with
-the relaxation time of T at fixed γ̇, 1/(2 s ζ), as the floor of τ (slow near the folds of the
-S-shape, where the former fixed 20-block estimate was measured to be 3.5-10x too small:
+the relaxation time of T at fixed γ̇ (:func:`granshear.stats.relaxation_floor`) as the floor of τ
+(slow near the folds of the S-shape, where the former fixed 20-block estimate was measured to be 3.5-10x too small:
 bench_trade_md.py). The stresses (η, P_xy, ...) follow T on the slow time scale under fast virial
 noise: their error is that of their regression on T plus the residual's
 (:func:`granshear.stats.mean_sem_following`).
@@ -269,6 +269,10 @@ class ShearRun:
 
     name = "edmd"
     min_samples = 10           # fewer: no averages (flagged too_few_samples)
+    # with rel_error: no stop before the steady part spans this many relaxation times of T
+    # (20: over 8 seeds at e = 0.8, gamma_dot* = 0.02 the seed spread was 0.83-0.85x the bars at
+    # 1 % and 1.07-1.10x at 0.25 %, benchmarks/bench_rel_error.py; 50 cost 1.9x more, no gain)
+    min_steady_tau = 20.0
     idle_limit = 1000          # samples without a collision before the run is called stalled
 
     def __init__(self, law, N, cpp, phi, gamma_dot, T_init, T_grad, seed, budget, opt):

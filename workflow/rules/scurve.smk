@@ -28,7 +28,7 @@ if SCURVE:
     rule scurve_stability:
         """Eigenvalues of the linearised moment equations along the flow curve under rate and
         stress control, the branch x control stability summary, and the relaxation time of T near
-        the folds against the error rule's 1/(2 s zeta) (granshear.stats.relaxation_floor)."""
+        the folds against the error rule's floor (granshear.stats.relaxation_floor)."""
         input:
             SCURVE_SOURCES,
         output:

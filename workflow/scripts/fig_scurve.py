@@ -6,7 +6,8 @@
     The inset zooms into the window on linear axes, with one shear rate (three states) and one
     stress (one state) marked.
 (b) the relaxation time of T, -1/Re lambda_0, against T* under both controls, with the error
-    rule's 1/(2 s zeta) (granshear.stats.relaxation_floor, s floored at 0.05).
+    rule's floor (granshear.stats.relaxation_floor: the rate-control time on stable states,
+    1/(2 s zeta), s floored at 0.05, on the unstable branch).
 (c) hysteresis loops T* against the instantaneous gamma_dot* of the configured ramps, the steady
     S-curve behind.
 (d) the jump delay |ln(gamma_dot_jump / gamma_dot_fold)| against the ramp rate, with the
@@ -110,7 +111,7 @@ for ctl, col in (("rate", "black"), ("stress", gp.BRANCH_COLORS["unique"])):
         ax.plot(c["T_star"].where(~stable), np.abs(tau), color=col, ls=":",
                 label=f"{ctl} control, unstable: growth time")
 ax.plot(c["T_star"], c["tau_error_rule_star"], ls="--", color="0.5", lw=1.0,
-        label=r"error rule $1/(2 s \zeta)$, $s \geq 0.05$")
+        label=r"error rule's floor (unstable branch: $1/(2 s \zeta)$, $s \geq 0.05$)")
 for f in fold_rows:
     ax.axvline(f["T_star"], color="0.8", lw=0.8, zorder=0)
 ax.set_xscale("log")

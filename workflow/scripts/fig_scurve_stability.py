@@ -4,8 +4,9 @@ the relaxation time of T near its folds (rule scurve_stability).
 Outputs (each with its .meta.json provenance):
 * curve:   per T* of the flow curve: gamma_dot*, sigma* = -P_xy*, eta*, s = d ln gamma_dot/d ln T,
            the eigenvalues (leading real part; the rest as columns) under both controls, stable
-           flags, tau = -1/Re lambda_0 under both controls and the error rule's 1/(2 s zeta)
-           (granshear.stats.relaxation_floor: s floored at 0.05) and its unfloored form;
+           flags, tau = -1/Re lambda_0 under both controls, the error rule's floor
+           (granshear.stats.relaxation_floor: the rate-control tau on stable states, 1/(2 s zeta)
+           with s floored at 0.05 elsewhere) and the unfloored energy-balance 1/(2 s zeta);
 * summary: branch (lower / middle / upper) x control: stable everywhere or not, the range of the
            leading eigenvalue;
 * relax:   tau at a few distances from each fold, with the ratios to the error rule.

@@ -58,8 +58,9 @@ The transient ends at the latest MSER-5 truncation point (:func:`granshear.stats
 of T, η and ΔT; averages are over the rest. Errors: Flyvbjerg–Petersen blocking
 (:func:`granshear.stats.blocking_sem`); when it has no plateau (flag ``error_not_converged``),
 the larger of it and block averages (:func:`granshear.stats.block_average`) with blocks longer
-than twice the physical relaxation time of T at fixed γ̇, 1/(2 s ζ) with s = d ln γ̇ / d ln T
-(s = 1/2 at constant e; small near the folds of the S-shape, where T relaxes slowly), and for
+than twice the physical relaxation time of T at fixed γ̇ (Grad's slowest eigenvalue at the
+run's T, scaled to the measured ζ: :func:`granshear.stats.relaxation_floor`; long near the folds
+of the S-shape, where T relaxes slowly), and for
 T and ΔT also σ √(2τ/n) (:func:`granshear.stats.mean_sem`, shared with the EDMD). The stresses
 η, P_xy, P_yy − P_zz follow T slowly under fast noise: their error is that of their regression on
 T plus the residual's (:func:`granshear.stats.mean_sem_following`). Runs whose steady part spans fewer than 50 integrated

@@ -5,8 +5,9 @@
 
 Under an imposed shear rate T relaxes on the slowest eigenvalue of the moment equations,
 tau_eig = theory.relaxation_time (rate control), which diverges at the folds of the S-shape
-(critical slowing down). The error rule of the engines uses tau_rule = 1/(2 s zeta) with
-s = d ln gamma_dot/d ln T of Grad's curve, floored at s >= 0.05 (stats.relaxation_floor). Both are
+(critical slowing down). The energy-balance estimate tau_rule = 1/(2 s zeta) with
+s = d ln gamma_dot/d ln T of Grad's curve, floored at s >= 0.05, was the error rule's floor before
+stats.relaxation_floor took tau_eig at the run's T (scaled to the measured zeta). Both are
 compared here with two independent measurements in the simulations, per state point:
 
 (a) relaxation from a perturbed start: T_init 10-25 % off the steady T, on the side away from the
@@ -85,10 +86,9 @@ def tau_eig(e1, e2, T, chi=1.0):
 
 
 def rule_tau(e1, e2, T, zeta):
-    """(tau of stats.relaxation_floor, the same without the s >= 0.05 floor, s)."""
-    _, tau, s_floored = stats.relaxation_floor(e1, e2, T, zeta, 1.0)
+    """(energy-balance 1/(2 s zeta) with s >= 0.05, the same without the floor, s)."""
     s = float(theory.dlog_gamma_dot_dlog_T(e1, e2, float(T)))
-    return tau, 1.0 / (2.0 * s * zeta), s
+    return 1.0 / (2.0 * max(s, 0.05) * zeta), 1.0 / (2.0 * s * zeta), s
 
 
 # ============================================================================ runs
@@ -270,15 +270,16 @@ def autocorrelation_measurement(runs, t_start, lag_min):
 
 
 def error_bar_change(runs, t_start, e1, e2, tau_new):
-    """T error bar of each run's steady part (after t_start) by stats.mean_sem with the rule's
-    floor and with tau_new (time units) as the floor: the mean ratio new/old and flags."""
+    """T error bar of each run's steady part (after t_start) by stats.mean_sem with the
+    energy-balance floor 1/(2 s zeta) and with tau_new (time units) as the floor: the mean ratio
+    new/old and flags."""
     ratios, binding = [], 0
     for r in runs:
         w = r["t"] > t_start
         x, dt = r["T"][w], float(np.mean(r["dt"][w]))
         if x.size < 64:
             continue
-        fl_old, _, _ = stats.relaxation_floor(e1, e2, float(x.mean()), r["zeta"], dt)
+        fl_old = max(0.5, rule_tau(e1, e2, float(x.mean()), r["zeta"])[0] / dt)
         f1, f2 = [], []
         _, s_old = stats.mean_sem(x, f1, "T", fl_old, slow=True)
         _, s_new = stats.mean_sem(x, f2, "T", max(0.5, tau_new / dt), slow=True)

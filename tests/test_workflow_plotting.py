@@ -39,6 +39,23 @@ def test_inhomogeneous_is_hollow():
     plt.close(fig)
 
 
+def test_error_target_not_reached_is_half_filled():
+    """A run that reached its cap before its requested error is marked and labelled as such."""
+    import matplotlib.pyplot as plt
+    df = md_table()
+    df["flags"] = ["", "error_not_converged:T;error_target_not_reached", "", ""]
+    avg = gp.seed_average(df, "eta_star").set_index(["gamma_dot_star", "branch"])
+    assert not bool(avg.loc[(0.01, "lower")]["target_reached"])     # one of its two seeds
+    assert bool(avg.loc[(0.02, "upper")]["target_reached"])
+    fig, ax = plt.subplots()
+    gp.plot_md(ax, df, "eta_star")
+    handles, labels = ax.get_legend_handles_labels()
+    lab = [x for x in labels if "requested error not reached" in x]
+    assert len(lab) == 1 and "lower branch" in lab[0], labels
+    assert handles[labels.index(lab[0])].lines[0].get_fillstyle() == "left"
+    plt.close(fig)
+
+
 def test_plot_md_and_save(tmp_path):
     import matplotlib.pyplot as plt
     gp.use_style()

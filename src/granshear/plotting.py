@@ -19,6 +19,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
+from .drive import NOT_REACHED  # noqa: E402
 from .io import atomic_path  # noqa: E402
 
 # axis labels (reduced units, see granshear.__init__)
@@ -112,7 +113,7 @@ def seed_average(md: pd.DataFrame, quantity: str) -> pd.DataFrame:
     keys = ["engine", "e1", "e2", "gamma_dot_star", "branch"]
     if md.empty:
         return pd.DataFrame(columns=keys + [quantity, f"{quantity}_err", "steady", "homogeneous",
-                                            "n_seeds"])
+                                            "target_reached", "n_seeds"])
     err = f"{quantity}_err"
 
     def agg(g):
@@ -123,7 +124,10 @@ def seed_average(md: pd.DataFrame, quantity: str) -> pd.DataFrame:
         own = np.sqrt(np.nansum(e**2)) / max(k, 1)
         spread = np.nanstd(v, ddof=1) / np.sqrt(k) if k > 1 else 0.0
         homog = g["homogeneous"] if "homogeneous" in g else pd.Series([True] * len(g))
+        flags = g["flags"].fillna("").astype(str) if "flags" in g else pd.Series([""] * len(g))
         return pd.Series({quantity: mean, err: max(own, spread), "n_seeds": int(k),
+                          # a run with rel_error that stopped at its cap first
+                          "target_reached": not flags.str.contains(NOT_REACHED).any(),
                           "steady": bool(g["steady"].astype(bool).all()),
                           # MD only (NaN/None for DSMC): profiles consistent with uniform shear
                           "homogeneous": bool((homog.astype(object) != False).all())})  # noqa: E712
@@ -132,7 +136,10 @@ def seed_average(md: pd.DataFrame, quantity: str) -> pd.DataFrame:
 
 
 def plot_md(ax, md: pd.DataFrame, quantity: str, label_engine=True, branches=None) -> None:
-    """Simulation symbols with error bars, one marker per start branch."""
+    """Simulation symbols with error bars, one marker per start branch: filled, half-filled when
+    a run asked for an error (``rel_error``) reached its cap first (its bar is what it reached:
+    next to a fold of the S-shape, where T settles slowly), hollow when not steady or not
+    homogeneous."""
     avg = seed_average(md, quantity)
     order = {"lower": 0, "upper": 1, "unique": 2}
     for branch in sorted(avg["branch"].unique(), key=lambda b: (order.get(b, 9), b)):
@@ -147,13 +154,18 @@ def plot_md(ax, md: pd.DataFrame, quantity: str, label_engine=True, branches=Non
         steady = g["steady"].astype(bool).to_numpy()
         homog = g["homogeneous"].astype(bool).to_numpy()
         ok = steady & homog
+        reached = g["target_reached"].astype(bool).to_numpy()
         bad = "not steady" if homog[~ok].all() else "not steady or not homogeneous"
         color = BRANCH_COLORS.get(branch, "0.3")
         marker = BRANCH_MARKERS.get(branch, "s")
         yerr = g[f"{quantity}_err"].to_numpy(float)
         yerr = np.where(np.isfinite(yerr), yerr, 0.0)
-        for mask, face, lab in ((ok, color, label), (~ok, "none", f"{label} ({bad})")):
+        for mask, face, fill, lab in (
+                (ok & reached, color, "full", label),
+                (ok & ~reached, color, "left", f"{label} (requested error not reached: cap)"),
+                (~ok, "none", "full", f"{label} ({bad})")):
             if mask.any():
                 ax.errorbar(g["gamma_dot_star"].to_numpy()[mask], g[quantity].to_numpy(float)[mask],
                             yerr=yerr[mask], fmt=marker, color=color, mfc=face, mec=color,
-                            ms=5, lw=0.8, zorder=5, label=lab if label_engine else None)
+                            fillstyle=fill, mfcalt="white", ms=5, lw=0.8, zorder=5,
+                            label=lab if label_engine else None)

@@ -56,6 +56,27 @@ def test_error_target_not_reached_is_half_filled():
     plt.close(fig)
 
 
+def test_past_the_theory_fold_is_marked():
+    """(0.80, 0.99) at gamma_dot* = 0.0138: Grad with the EDMD's chi_CS(0.01) has no upper branch
+    there (its window starts at 0.01404), so an EDMD run that stays up (T* 0.62) is past the
+    theory's fold; the DSMC's Grad (chi = 1) has that branch, and a run that fell to the lower
+    one is on an existing branch."""
+    import matplotlib.pyplot as plt
+    df = pd.DataFrame({
+        "engine": ["edmd", "edmd", "edmd", "dsmc"], "e1": 0.8, "e2": 0.99, "phi": 0.01,
+        "gamma_dot_star": [0.0138, 0.0138, 0.0143, 0.0138], "seed": 0,
+        "branch": ["upper", "lower", "upper", "upper"], "T_star": [0.617, 0.079, 0.89, 0.68],
+        "eta_star": [0.14, 0.03, 0.17, 0.15], "eta_star_err": 0.001, "steady": True,
+        "homogeneous": True, "flags": ""})
+    assert gp.beyond_theory_fold(df).tolist() == [True, False, False, False]
+    assert not gp.beyond_theory_fold(df.assign(e2=0.8, T_star=0.12, gamma_dot_star=0.02)).any()
+    fig, ax = plt.subplots()
+    gp.plot_md(ax, df, "eta_star")
+    labels = ax.get_legend_handles_labels()[1]
+    assert sum("past the theory's fold" in x for x in labels) == 1, labels
+    plt.close(fig)
+
+
 def test_plot_md_and_save(tmp_path):
     import matplotlib.pyplot as plt
     gp.use_style()

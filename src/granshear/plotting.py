@@ -104,6 +104,34 @@ def select(df: pd.DataFrame, e1, e2, tol=1e-9) -> pd.DataFrame:
     return df[m]
 
 
+def beyond_theory_fold(md: pd.DataFrame) -> np.ndarray:
+    """Per run: its T* lies on a branch of Grad's S-shape (by the fold temperatures) that Grad's
+    theory, with the engine's chi (EDMD: Carnahan-Starling at its phi, DSMC: 1), does not have at
+    the run's shear rate. Such a run sits past the theory's fold, next to the simulation's own fold,
+    where T relaxes slower than the theory's relaxation time says and its error bar is not to be
+    trusted (measured at (0.80, 0.99), gamma_dot* = 0.0138, upper branch: T wanders by +-10 % over
+    ~10^4 time units)."""
+    from granshear import theory          # lazy: the figures of the theory alone need no roots
+    out = np.zeros(len(md), dtype=bool)
+    if md.empty or "T_star" not in md:
+        return out
+    for i, r in enumerate(md.itertuples(index=False)):
+        T, e1, e2, gd = float(r.T_star), float(r.e1), float(r.e2), float(r.gamma_dot_star)
+        if not (np.isfinite(T) and T > 0 and gd > 0):
+            continue
+        phi = float(getattr(r, "phi", 0.01))
+        chi = theory.chi_carnahan_starling(phi) if str(r.engine) == "edmd" else 1.0
+        try:
+            folds = np.sort(np.atleast_1d(theory.fold_temperatures(e1, e2, phi)))
+            if folds.size == 0:
+                continue
+            roots = np.atleast_1d(theory.temperatures_at(e1, e2, gd, phi, chi=chi))
+        except ValueError:              # outside the theory's range: nothing to compare with
+            continue
+        out[i] = np.searchsorted(folds, T) not in set(np.searchsorted(folds, roots).tolist())
+    return out
+
+
 def seed_average(md: pd.DataFrame, quantity: str) -> pd.DataFrame:
     """Mean over seeds of ``quantity`` per (engine, e1, e2, gamma_dot*, branch), with its error.
 
@@ -113,7 +141,7 @@ def seed_average(md: pd.DataFrame, quantity: str) -> pd.DataFrame:
     keys = ["engine", "e1", "e2", "gamma_dot_star", "branch"]
     if md.empty:
         return pd.DataFrame(columns=keys + [quantity, f"{quantity}_err", "steady", "homogeneous",
-                                            "target_reached", "n_seeds"])
+                                            "target_reached", "beyond_fold", "n_seeds"])
     err = f"{quantity}_err"
 
     def agg(g):
@@ -128,18 +156,22 @@ def seed_average(md: pd.DataFrame, quantity: str) -> pd.DataFrame:
         return pd.Series({quantity: mean, err: max(own, spread), "n_seeds": int(k),
                           # a run with rel_error that stopped at its cap first
                           "target_reached": not flags.str.contains(NOT_REACHED).any(),
+                          "beyond_fold": bool(g["beyond_fold"].any()) if "beyond_fold" in g
+                          else False,
                           "steady": bool(g["steady"].astype(bool).all()),
                           # MD only (NaN/None for DSMC): profiles consistent with uniform shear
                           "homogeneous": bool((homog.astype(object) != False).all())})  # noqa: E712
 
+    md = md.assign(beyond_fold=beyond_theory_fold(md))
     return md.groupby(keys, as_index=False).apply(agg, include_groups=False).reset_index(drop=True)
 
 
 def plot_md(ax, md: pd.DataFrame, quantity: str, label_engine=True, branches=None) -> None:
     """Simulation symbols with error bars, one marker per start branch: filled, half-filled when
     a run asked for an error (``rel_error``) reached its cap first (its bar is what it reached:
-    next to a fold of the S-shape, where T settles slowly), hollow when not steady or not
-    homogeneous."""
+    next to a fold of the S-shape, where T settles slowly), grey when it lies past the theory's
+    fold (:func:`beyond_theory_fold`: at the simulation's own fold, its bar not to be trusted),
+    hollow when not steady or not homogeneous."""
     avg = seed_average(md, quantity)
     order = {"lower": 0, "upper": 1, "unique": 2}
     for branch in sorted(avg["branch"].unique(), key=lambda b: (order.get(b, 9), b)):
@@ -155,14 +187,18 @@ def plot_md(ax, md: pd.DataFrame, quantity: str, label_engine=True, branches=Non
         homog = g["homogeneous"].astype(bool).to_numpy()
         ok = steady & homog
         reached = g["target_reached"].astype(bool).to_numpy()
+        fold = g["beyond_fold"].astype(bool).to_numpy()
         bad = "not steady" if homog[~ok].all() else "not steady or not homogeneous"
         color = BRANCH_COLORS.get(branch, "0.3")
         marker = BRANCH_MARKERS.get(branch, "s")
         yerr = g[f"{quantity}_err"].to_numpy(float)
         yerr = np.where(np.isfinite(yerr), yerr, 0.0)
         for mask, face, fill, lab in (
-                (ok & reached, color, "full", label),
-                (ok & ~reached, color, "left", f"{label} (requested error not reached: cap)"),
+                (ok & reached & ~fold, color, "full", label),
+                (ok & ~reached & ~fold, color, "left",
+                 f"{label} (requested error not reached: cap)"),
+                (ok & fold, "0.75", "full", f"{label} (past the theory's fold: at the "
+                                            f"simulation's own fold, T not settled)"),
                 (~ok, "none", "full", f"{label} ({bad})")):
             if mask.any():
                 ax.errorbar(g["gamma_dot_star"].to_numpy()[mask], g[quantity].to_numpy(float)[mask],

@@ -4,6 +4,7 @@ their means unbiased, and what do they cost against today's fixed-length setting
     taskset -c 1 nice .venv/bin/python benchmarks/bench_rel_error.py                  # all cases
     taskset -c 1 nice .venv/bin/python benchmarks/bench_rel_error.py --cases edmd:easy:0.01
     taskset -c 1 nice .venv/bin/python benchmarks/bench_rel_error.py --quick          # smoke test
+    ... --cases edmd:easy:0.01 --min-steady-tau 50     # another minimum (rel_error_tau50.json)
 
 A case is engine:point:rel_error[:N]. Points (N = 2000 unless given, phi = 0.01):
   easy  e = 0.8 (constant), gamma_dot* = 0.02, started at Grad's T (Fig. 1's setting:
@@ -163,8 +164,16 @@ def main():
     ap.add_argument("--fixed-seeds", type=int, default=2)
     ap.add_argument("--quick", action="store_true", help="N = 500, 3 seeds, short: a smoke test")
     ap.add_argument("--table-only", action="store_true", help="print the stored table")
+    ap.add_argument("--min-steady-tau", type=float, default=None,
+                    help="both engines' minimum in relaxation times of T (a comparison of the "
+                         "rule; default: each engine's own); results go to rel_error_tau<X>.json")
     a = ap.parse_args()
     path = OUT / ("rel_error_quick.json" if a.quick else "rel_error.json")
+    if a.min_steady_tau is not None:
+        from granshear.dsmc.shear import ShearRun as DSMCRun
+        from granshear.edmd.shear import ShearRun as EDMDRun
+        EDMDRun.min_steady_tau = DSMCRun.min_steady_tau = a.min_steady_tau
+        path = OUT / f"rel_error_tau{a.min_steady_tau:g}.json"
     store = json.loads(path.read_text()) if path.exists() else {"cases": {}}
     if a.table_only:
         for c in store["cases"].values():
@@ -180,6 +189,7 @@ def main():
             c["command"] = " ".join([".venv/bin/python", "benchmarks/bench_rel_error.py"]
                                     + sys.argv[1:])
             c["provenance"] = provenance({"case": spec, "seeds": k, "cap_factor": a.cap_factor,
+                                          "min_steady_tau": a.min_steady_tau,
                                           "ref_factor": a.ref_factor, "ref_seeds": a.ref_seeds,
                                           "fixed_seeds": a.fixed_seeds, "quick": a.quick})
             # re-read before writing: another process may have stored other cases meanwhile

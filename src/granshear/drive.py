@@ -155,11 +155,11 @@ class ErrorTarget:
     relaxation times of T (``tau_floor_samples`` of the analysis), nor while the analysis calls
     the run not steady or flags it ``short_run`` (the DSMC's own test, 50 integrated
     autocorrelation times of T, below which its bars can be up to 2x small). :func:`run` takes
-    the minimum from the engine: 20 for the EDMD, whose seed spread over 8 seeds was 0.83-0.85x
-    its bars at 1 % and 1.07-1.10x at 0.25 % with it (e = 0.8, gamma_dot* = 0.02,
-    benchmarks/bench_rel_error.py); 50 for the DSMC. A stop rule that reads the bars as often as
-    this one stops when they happen to be low, so the minimum keeps it off runs too short for
-    the bars to be trusted. ``quantities``: whose errors count (T only at
+    the minimum from the engine: 20 for the EDMD, 50 for the DSMC. Measured at e = 0.8,
+    gamma_dot* = 0.02, 1 % (benchmarks/bench_rel_error.py, docs/speed_accuracy.md): the EDMD's
+    seed spread is 0.91/1.14x the request (T, eta; 32 seeds) with 20 and 0.58/0.70x with 50 at
+    twice the cost, its bars 1.3-1.4x below the spread with either (a stop rule that reads the
+    bars this often stops when they happen to be low). ``quantities``: whose errors count (T only at
     gamma_dot = 0, where there is no eta).
     """
 

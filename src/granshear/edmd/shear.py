@@ -270,8 +270,8 @@ class ShearRun:
     name = "edmd"
     min_samples = 10           # fewer: no averages (flagged too_few_samples)
     # with rel_error: no stop before the steady part spans this many relaxation times of T
-    # (20: over 8 seeds at e = 0.8, gamma_dot* = 0.02 the seed spread was 0.83-0.85x the bars at
-    # 1 % and 1.07-1.10x at 0.25 %, benchmarks/bench_rel_error.py; 50 cost 1.9x more, no gain)
+    # (20: at e = 0.8, gamma_dot* = 0.02, 1 %, 32 seeds, the seed spread is 0.91/1.14x the request
+    # for T/eta; 50 doubles the cost for spread/bar 1.31/1.11 vs 1.42/1.27, bench_rel_error.py)
     min_steady_tau = 20.0
     idle_limit = 1000          # samples without a collision before the run is called stalled
 

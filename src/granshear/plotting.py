@@ -132,11 +132,13 @@ def beyond_theory_fold(md: pd.DataFrame) -> np.ndarray:
     return out
 
 
-def seed_average(md: pd.DataFrame, quantity: str) -> pd.DataFrame:
+def seed_average(md: pd.DataFrame, quantity: str, fold_check: bool = True) -> pd.DataFrame:
     """Mean over seeds of ``quantity`` per (engine, e1, e2, gamma_dot*, branch), with its error.
 
     The error combines the runs' own standard errors and, with several seeds, the scatter between
-    them: err = max(sqrt(sum err_i^2)/k, std/sqrt(k)).
+    them: err = max(sqrt(sum err_i^2)/k, std/sqrt(k)). ``fold_check``: mark runs past the fold of
+    dilute Grad theory (:func:`beyond_theory_fold`; off where another theory is the reference,
+    e.g. Enskog at finite density).
     """
     keys = ["engine", "e1", "e2", "gamma_dot_star", "branch"]
     if md.empty:
@@ -162,17 +164,18 @@ def seed_average(md: pd.DataFrame, quantity: str) -> pd.DataFrame:
                           # MD only (NaN/None for DSMC): profiles consistent with uniform shear
                           "homogeneous": bool((homog.astype(object) != False).all())})  # noqa: E712
 
-    md = md.assign(beyond_fold=beyond_theory_fold(md))
+    md = md.assign(beyond_fold=beyond_theory_fold(md) if fold_check else False)
     return md.groupby(keys, as_index=False).apply(agg, include_groups=False).reset_index(drop=True)
 
 
-def plot_md(ax, md: pd.DataFrame, quantity: str, label_engine=True, branches=None) -> None:
+def plot_md(ax, md: pd.DataFrame, quantity: str, label_engine=True, branches=None,
+            fold_check: bool = True) -> None:
     """Simulation symbols with error bars, one marker per start branch: filled, half-filled when
     a run asked for an error (``rel_error``) reached its cap first (its bar is what it reached:
     next to a fold of the S-shape, where T settles slowly), grey when it lies past the theory's
     fold (:func:`beyond_theory_fold`: at the simulation's own fold, its bar not to be trusted),
     hollow when not steady or not homogeneous."""
-    avg = seed_average(md, quantity)
+    avg = seed_average(md, quantity, fold_check)
     order = {"lower": 0, "upper": 1, "unique": 2}
     for branch in sorted(avg["branch"].unique(), key=lambda b: (order.get(b, 9), b)):
         if branches is not None and branch not in branches:

@@ -38,7 +38,7 @@ for ax, c in zip(axes[0], curves):
     sel = md[np.isclose(md["phi"], phi)] if not md.empty else md
     sel = gp.select(sel, e1, e2)
     if not sel.empty:
-        gp.plot_md(ax, sel, "eta_star")
+        gp.plot_md(ax, sel, "eta_star", fold_check=False)   # the reference here is Enskog's
         log.info("phi=%g: %d EDMD runs", phi, len(sel))
     ax.set_xscale("log")
     ax.set_yscale("log")

@@ -39,6 +39,44 @@ def test_inhomogeneous_is_hollow():
     plt.close(fig)
 
 
+def test_error_target_not_reached_is_half_filled():
+    """A run that reached its cap before its requested error is marked and labelled as such."""
+    import matplotlib.pyplot as plt
+    df = md_table()
+    df["flags"] = ["", "error_not_converged:T;error_target_not_reached", "", ""]
+    avg = gp.seed_average(df, "eta_star").set_index(["gamma_dot_star", "branch"])
+    assert not bool(avg.loc[(0.01, "lower")]["target_reached"])     # one of its two seeds
+    assert bool(avg.loc[(0.02, "upper")]["target_reached"])
+    fig, ax = plt.subplots()
+    gp.plot_md(ax, df, "eta_star")
+    handles, labels = ax.get_legend_handles_labels()
+    lab = [x for x in labels if "requested error not reached" in x]
+    assert len(lab) == 1 and "lower branch" in lab[0], labels
+    assert handles[labels.index(lab[0])].lines[0].get_fillstyle() == "left"
+    plt.close(fig)
+
+
+def test_past_the_theory_fold_is_marked():
+    """(0.80, 0.99) at gamma_dot* = 0.0138: Grad with the EDMD's chi_CS(0.01) has no upper branch
+    there (its window starts at 0.01404), so an EDMD run that stays up (T* 0.62) is past the
+    theory's fold; the DSMC's Grad (chi = 1) has that branch, and a run that fell to the lower
+    one is on an existing branch."""
+    import matplotlib.pyplot as plt
+    df = pd.DataFrame({
+        "engine": ["edmd", "edmd", "edmd", "dsmc"], "e1": 0.8, "e2": 0.99, "phi": 0.01,
+        "gamma_dot_star": [0.0138, 0.0138, 0.0143, 0.0138], "seed": 0,
+        "branch": ["upper", "lower", "upper", "upper"], "T_star": [0.617, 0.079, 0.89, 0.68],
+        "eta_star": [0.14, 0.03, 0.17, 0.15], "eta_star_err": 0.001, "steady": True,
+        "homogeneous": True, "flags": ""})
+    assert gp.beyond_theory_fold(df).tolist() == [True, False, False, False]
+    assert not gp.beyond_theory_fold(df.assign(e2=0.8, T_star=0.12, gamma_dot_star=0.02)).any()
+    fig, ax = plt.subplots()
+    gp.plot_md(ax, df, "eta_star")
+    labels = ax.get_legend_handles_labels()[1]
+    assert sum("past the theory's fold" in x for x in labels) == 1, labels
+    plt.close(fig)
+
+
 def test_plot_md_and_save(tmp_path):
     import matplotlib.pyplot as plt
     gp.use_style()

@@ -11,8 +11,8 @@ Steady part: MSER-5 (:func:`granshear.stats.detect_transient`) on the T, eta and
 bars: the estimators of :mod:`granshear.stats` that the DSMC engine uses too.
 :func:`granshear.stats.mean_sem` for T and the kinetic anisotropy: Flyvbjerg–Petersen blocking
 when it reaches a plateau; otherwise (flagged) the larger of it, long blocks and σ √(2τ/n) with
-the relaxation time of T at fixed γ̇, 1/(2 s ζ), as the floor of τ (slow near the folds of the
-S-shape, where the former fixed 20-block estimate was measured to be 3.5-10x too small:
+the relaxation time of T at fixed γ̇ (:func:`granshear.stats.relaxation_floor`) as the floor of τ
+(slow near the folds of the S-shape, where the former fixed 20-block estimate was measured to be 3.5-10x too small:
 bench_trade_md.py). The stresses (η, P_xy, ...) follow T on the slow time scale under fast virial
 noise: their error is that of their regression on T plus the residual's
 (:func:`granshear.stats.mean_sem_following`).
@@ -144,9 +144,10 @@ def analyse(series: dict, N: int, V: float, gamma_dot: float, flags: list, e1: f
     el = float(np.sum(series["e_lost"][sl]))
     tdt = float(np.sum(T[sl] * dt[sl]))
     zeta_m = el / (1.5 * N * tdt) if tdt > 0 else math.nan
+    phi = N * math.pi / (6.0 * V)
     tau_floor, tau_relax, _ = relaxation_floor(
         e1, e2, float(np.mean(T[sl])) if T[sl].size else math.nan, zeta_m,
-        float(np.mean(dt[sl])) if dt[sl].size else 0.0)
+        float(np.mean(dt[sl])) if dt[sl].size else 0.0, phi=phi, chi=chi_cs(phi))
     res["tau_relax_T"] = tau_relax
     res["tau_floor_samples"] = tau_floor
     # T and the kinetic anisotropy are integrals of the kinetic energy over each sample: smooth,
@@ -273,6 +274,10 @@ class ShearRun:
 
     name = "edmd"
     min_samples = 10           # fewer: no averages (flagged too_few_samples)
+    # with rel_error: no stop before the steady part spans this many relaxation times of T
+    # (20: at e = 0.8, gamma_dot* = 0.02, 1 %, 32 seeds, the seed spread is 0.91/1.14x the request
+    # for T/eta; 50 doubles the cost for spread/bar 1.31/1.11 vs 1.42/1.27, bench_rel_error.py)
+    min_steady_tau = 20.0
     idle_limit = 1000          # samples without a collision before the run is called stalled
 
     def __init__(self, law, N, cpp, phi, gamma_dot, T_init, T_grad, seed, budget, opt):

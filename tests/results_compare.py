@@ -6,6 +6,8 @@ they say when or how fast a run went or how it was started rather than what it c
 
 - ``wall_seconds`` (JSON result field and md table column): the run's wall-clock time;
 - ``collisions_per_second`` (JSON result ``extra``): the engine's speed in that run;
+- ``rebuild_seconds``, ``rebuild_fraction`` (JSON result ``extra`` of a stress-controlled EDMD
+  run): the wall time its System rebuilds took, alone and as a fraction of ``wall_seconds``;
 - ``created_utc`` (provenance): when the file was written;
 - ``argv`` (provenance): the command line of the process that wrote the file, which for a job run
   by a SLURM job step or a restarted Snakemake differs (temporary script paths) while the
@@ -28,7 +30,8 @@ import pandas as pd
 
 ROOT = Path(__file__).resolve().parents[1]
 SNAKEMAKE = str(Path(sys.executable).with_name("snakemake"))
-EXCLUDED_FIELDS = frozenset({"wall_seconds", "collisions_per_second", "created_utc", "argv"})
+EXCLUDED_FIELDS = frozenset({"wall_seconds", "collisions_per_second", "rebuild_seconds",
+                             "rebuild_fraction", "created_utc", "argv"})
 
 
 def copy_workflow(dest: Path) -> Path:

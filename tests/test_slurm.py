@@ -123,6 +123,8 @@ def run_summary(out: str) -> dict:
 def slurm_run(tmp_path_factory, jobcomp):
     """The CI grid through the SLURM profile (module-scoped: the tests below read it)."""
     wd = copy_workflow(tmp_path_factory.mktemp("slurm"))
+    # the plan first: a dry run after the run would find nothing to do
+    plan = planned_jobs(wd)
     t0 = time.monotonic()
     r = run([SNAKEMAKE, *slurm_args(), "--configfile", "config/ci.yaml"], cwd=wd,
             timeout=RUN_TIMEOUT, env=env(), log=wd / "snakemake.out")
@@ -133,7 +135,7 @@ def slurm_run(tmp_path_factory, jobcomp):
     recs = wait_for_records(jobcomp, s["run_id"], len(s["submitted"]))
     print(f"SLURM run of config/ci.yaml: {time.monotonic() - t0:.0f} s, "
           f"{len(s['submitted'])} SLURM jobs, {len(s['local'])} local jobs")
-    return wd, s, recs
+    return wd, s, recs, plan
 
 
 @pytest.fixture(scope="module")
@@ -152,8 +154,8 @@ def local_results(tmp_path_factory):
 
 
 def planned_jobs(wd) -> tuple[list[str], set[str]]:
-    """What the CI grid should submit, from a local dry run of the same workflow (no profile):
-    every job of a rule that is not local, the members of the profile's groups as one group job
+    """What the CI grid should submit, from a local dry run of the same workflow (no profile) in a
+    work directory that has no results yet: every job of a rule that is not local, the members of the profile's groups as one group job
     each; and the set of local rules that run (the Snakefile's ``localrules``)."""
     r = run([SNAKEMAKE, "-n", "--workflow-profile", "none", "--configfile", "config/ci.yaml",
              "--config", f"numba_cache_dir={numba_cache_dir()}"], cwd=wd, timeout=600, env=env())
@@ -184,9 +186,8 @@ def planned_jobs(wd) -> tuple[list[str], set[str]]:
 
 
 def test_every_job_goes_through_sbatch(slurm_run):
-    wd, s, recs = slurm_run
+    wd, s, recs, (expected, local) = slurm_run
     # one SLURM job per simulation, warm-up and theory job, one for each group (the theory jobs)
-    expected, local = planned_jobs(wd)
     assert "run_md" in expected and "group:theory" in expected, expected
     assert sorted(s["remote"]) == expected, s
     assert not set(s["remote"]) & local
@@ -199,7 +200,7 @@ def test_every_job_goes_through_sbatch(slurm_run):
 
 
 def test_slurm_tables_equal_local(slurm_run, local_results):
-    wd, _, _ = slurm_run
+    wd, _, _, _ = slurm_run
     slurm_results = wd / "results"
     files = result_files(slurm_results)
     assert sum(f.endswith(".csv") for f in files) >= 10, files
@@ -251,7 +252,7 @@ def md_job_overhead(wd: Path, out: str, recs: list[dict]) -> float:
 
 
 def test_time_limit_kill_is_retried_with_twice_the_time(slurm_run, jobcomp):
-    wd, _, recs = slurm_run
+    wd, _, recs, _ = slurm_run
     overhead_s = md_job_overhead(wd, (wd / "snakemake.out").read_text(), recs)
     # simulation time per collision per particle at this size, from two short local runs
     a, b = 1000.0, 3000.0

@@ -404,6 +404,99 @@ def test_sigkill_after_first_checkpoint_then_resume(tmp_path, engine, kw):
     assert b["n_collisions"] == kw["n_particles"] * kw["collisions_per_particle"]
 
 
+# ----------------------------------------------------------------------------- SIGTERM
+def sigterm_at_tick(monkeypatch, k):
+    """SIGTERM (a real signal, to this process) arrives during the k-th step of the sample loop,
+    just before that step's checkpoint tick."""
+    calls = {"n": 0}
+    real = ckpt.Checkpoint.tick
+
+    def tick(self, parts):
+        calls["n"] += 1
+        if calls["n"] == k:
+            signal.raise_signal(signal.SIGTERM)
+        real(self, parts)
+    monkeypatch.setattr(ckpt.Checkpoint, "tick", tick)
+    return calls
+
+
+@pytest.mark.parametrize("engine, k", [("edmd", 5), ("dsmc", 2)])
+def test_sigterm_saves_the_checkpoint_and_stops(tmp_path, monkeypatch, engine, k):
+    """SIGTERM (what SLURM sends before SIGKILL at a time limit) during a run with a checkpoint:
+    the step is completed, the state saved although no save is due (checkpoint_every = 1 h), the
+    run stops with Stopped (exit status 143) and its handler is gone; resumed, the run gives the
+    uninterrupted result."""
+    run, kw = ENGINES[engine]
+    ref = run(**kw)
+    path = tmp_path / "run.ckpt"
+    before = signal.getsignal(signal.SIGTERM)
+    calls = sigterm_at_tick(monkeypatch, k)
+    with pytest.raises(ckpt.Stopped) as stop:
+        run(**kw, checkpoint=path, checkpoint_every=3600)
+    assert calls["n"] == k and stop.value.code == 128 + signal.SIGTERM
+    assert "stopped by SIGTERM" in str(stop.value) and str(path) in str(stop.value)
+    assert signal.getsignal(signal.SIGTERM) is before
+    n_saved = saved_samples(path)
+    assert 0 < n_saved < ref.to_dict()["extra"]["n_samples"]
+    if engine == "edmd":
+        assert n_saved == k
+    monkeypatch.undo()
+    res = run(**kw, checkpoint=path, checkpoint_every=3600)
+    assert not path.exists() and not list(tmp_path.iterdir())
+    assert_same(flat(ref), flat(res))
+
+
+def test_sigterm_in_the_last_step_lets_the_run_finish(tmp_path, monkeypatch, caplog):
+    """Nothing is left to save after the loop's last step: the run finishes with the
+    uninterrupted result and says so."""
+    from granshear.edmd.shear import ShearRun
+    real = ShearRun.advance
+
+    def advance(self):
+        stop = real(self)
+        if stop is not None:
+            signal.raise_signal(signal.SIGTERM)
+        return stop
+    monkeypatch.setattr(ShearRun, "advance", advance)
+    before = signal.getsignal(signal.SIGTERM)
+    with caplog.at_level("WARNING", logger="granshear"):
+        res = edmd_run(**EDMD, checkpoint=tmp_path / "run.ckpt", checkpoint_every=3600)
+    assert "SIGTERM received in the run's last step: the run finishes" in caplog.text
+    assert signal.getsignal(signal.SIGTERM) is before
+    assert not list(tmp_path.iterdir())
+    monkeypatch.undo()
+    assert_same(flat(edmd_run(**EDMD)), flat(res))
+
+
+def test_sigterm_to_a_real_process_leaves_its_checkpoint(tmp_path):
+    """A process running a simulation with a checkpoint, sent SIGTERM mid-run with no save due:
+    it exits with status 143 (not killed by the signal) within seconds, writes no result, leaves
+    a checkpoint saved after the signal, and started again ends with the uninterrupted result."""
+    kw = dict(EDMD, n_particles=256, collisions_per_particle=4000, log_every=0.05)
+    path, out, err = tmp_path / "run.ckpt", tmp_path / "a.json", tmp_path / "child.err"
+    code = "import logging; logging.basicConfig(level=logging.INFO)\n" + CHILD.format(engine="edmd")
+    with open(err, "w") as fh:
+        p = subprocess.Popen([sys.executable, "-c", code, json.dumps(kw), str(path), "3600",
+                              str(out)], stderr=fh)
+    t0 = time.monotonic()
+    while "coll" not in err.read_text():          # the first progress line: the loop runs
+        assert p.poll() is None, err.read_text()
+        assert time.monotonic() - t0 < 120, "no progress line after 120 s"
+        time.sleep(0.02)
+    t_signal = time.time()
+    p.send_signal(signal.SIGTERM)
+    assert p.wait(timeout=30) == 128 + signal.SIGTERM, err.read_text()
+    assert "stopped by SIGTERM: state saved to" in err.read_text()
+    assert not out.exists()
+    assert ckpt.read_header(path)["progress"]["saved_unix"] >= t_signal
+    q = subprocess.run([sys.executable, "-c", code, json.dumps(kw), str(path), "3600", str(out)],
+                       capture_output=True, text=True, timeout=600)
+    assert q.returncode == 0, q.stderr
+    assert "resumed from checkpoint" in q.stderr and not path.exists()
+    kw.pop("log_every")
+    assert_same(flat(edmd_run(**kw)), drop_wall_clock(json.loads(out.read_text())))
+
+
 # ----------------------------------------------------------------------------- the workflow
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -39,13 +39,25 @@ Written to a temporary file beside PATH (``.NAME.part-*``), flushed and fsynced,
 PATH, then the directory is fsynced: a crash at any moment leaves either the previous checkpoint
 or the new one, never a torn file. Temporary files a killed writer left behind are removed when
 the next run opens the checkpoint.
+
+Termination
+-----------
+While a run with a checkpoint samples (in the main thread), SIGTERM — what a batch system sends
+before SIGKILL at a time limit or on preemption, and what ``kill`` sends by default — does not end
+the process at once: the current step of the loop is completed, the state saved, and
+:class:`Stopped` raised (a ``SystemExit`` with status 128 + SIGTERM = 143, so the process ends
+as if killed by the signal, with its checkpoint on disk whatever ``checkpoint_every``). A SIGTERM
+in the loop's last step, after which there is nothing left to save, lets the run finish.
 """
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
 import math
 import os
+import signal
+import threading
 import time
 import zipfile
 from pathlib import Path
@@ -62,6 +74,18 @@ log = logging.getLogger("granshear")
 
 class CheckpointError(ValueError):
     """A checkpoint file that cannot be used (unreadable, or not a checkpoint of this format)."""
+
+
+class Stopped(SystemExit):
+    """A run stopped by a signal after saving its checkpoint (exit status 128 + the signal)."""
+
+    def __init__(self, signum: int, path: Path, progress: dict):
+        super().__init__(128 + signum)
+        self.signum, self.path, self.progress = signum, path, progress
+
+    def __str__(self) -> str:
+        return (f"stopped by {signal.Signals(self.signum).name}: state saved to {self.path} "
+                f"({self.progress}); run again to continue")
 
 
 class CheckpointMismatch(CheckpointError):
@@ -297,6 +321,8 @@ class Checkpoint:
         self.ident = identity(run)
         self.n_saved = 0
         self.last = time.monotonic()
+        self.signal: int | None = None      # a stop signal received (see stop_on_signal)
+        self.stopped = False                # ... and the run stopped on it, state saved
         self._clean_parts()
         if self.path.exists():
             saved = read_header(self.path)
@@ -341,11 +367,41 @@ class Checkpoint:
         return time.monotonic() - self.last >= self.every
 
     def tick(self, parts: dict) -> None:
-        """Save if ``every`` seconds have passed since the last save (or the start)."""
+        """Save if ``every`` seconds have passed since the last save (or the start); after a stop
+        signal (:meth:`stop_on_signal`) save and raise :class:`Stopped`."""
+        if self.signal is not None:
+            progress = self.save(parts)
+            stop = Stopped(self.signal, self.path, progress)
+            self.stopped = True
+            log.warning("%s", stop)
+            raise stop
         if self.due():
             self.save(parts)
 
-    def save(self, parts: dict) -> None:
+    @contextlib.contextmanager
+    def stop_on_signal(self, signals=(signal.SIGTERM,)):
+        """Within this block a signal of ``signals`` only marks the run for stopping; the next
+        :meth:`tick` (the end of the loop's current step) saves and raises :class:`Stopped`. The
+        previous handlers are back afterwards. Outside the main thread (where Python cannot
+        handle signals) the block does nothing."""
+        if threading.current_thread() is not threading.main_thread():
+            yield
+            return
+
+        def mark(signum, frame):
+            self.signal = signum
+
+        old = {s: signal.signal(s, mark) for s in signals}
+        try:
+            yield
+        finally:
+            for s, h in old.items():
+                signal.signal(s, h)
+            if self.signal is not None and not self.stopped:
+                log.warning("%s received in the run's last step: the run finishes",
+                            signal.Signals(self.signal).name)
+
+    def save(self, parts: dict) -> dict:
         live = self._live(parts)
         missing = [k for k, v in live.items() if not callable(getattr(v, "state", None))
                    or not callable(getattr(v, "restore", None))]
@@ -359,6 +415,7 @@ class Checkpoint:
         write(self.path, dict(self.ident, progress=progress), state)
         self.n_saved += 1
         self.last = time.monotonic()
+        return progress
 
     def remove(self) -> None:
         """The run is finished: its checkpoint goes."""

@@ -54,6 +54,7 @@ built with the same arguments).
 """
 from __future__ import annotations
 
+import contextlib
 import math
 from dataclasses import dataclass
 
@@ -221,7 +222,8 @@ def sample(engine, target: ErrorTarget | None = None, control=None,
     after every advance, ``control.update(engine)``; a string it returns ends the run (the
     sampling's ``stop``, not a flag). ``checkpoint`` (a :class:`granshear.checkpoint.Checkpoint`
     or None): restores the loop from its file first, if there is one, and saves it between
-    samples at its interval.
+    samples at its interval, and at once after a SIGTERM, which then stops the run
+    (:class:`granshear.checkpoint.Stopped`).
     """
     # the loop's objects a checkpoint saves and restores (each has state() and restore())
     parts = {"engine": engine, "target": target}
@@ -229,23 +231,26 @@ def sample(engine, target: ErrorTarget | None = None, control=None,
         parts["control"] = control
     if checkpoint is not None:
         checkpoint.resume(parts)
-    while True:
-        stop = engine.advance()
-        if stop is not None:
-            if stop != BUDGET:
-                engine.flags.append(stop)
-            break
-        if control is not None:
-            stop = control.update(engine)
+    # with a checkpoint, SIGTERM (a batch system's time limit) saves at the end of the current
+    # step and stops the run (granshear.checkpoint.Stopped) instead of losing it
+    with checkpoint.stop_on_signal() if checkpoint is not None else contextlib.nullcontext():
+        while True:
+            stop = engine.advance()
             if stop is not None:
+                if stop != BUDGET:
+                    engine.flags.append(stop)
                 break
-        if target is not None and target.due(engine.n_samples):
-            flags: list[str] = []
-            if target.met(engine.analyse(flags), engine.n_samples, flags):
-                stop = TARGET
-                break
-        if checkpoint is not None:      # last: the state after the whole step of the loop
-            checkpoint.tick(parts)
+            if control is not None:
+                stop = control.update(engine)
+                if stop is not None:
+                    break
+            if target is not None and target.due(engine.n_samples):
+                flags: list[str] = []
+                if target.met(engine.analyse(flags), engine.n_samples, flags):
+                    stop = TARGET
+                    break
+            if checkpoint is not None:      # last: the state after the whole step of the loop
+                checkpoint.tick(parts)
     engine.finish()
     return Sampling(stop, target)
 

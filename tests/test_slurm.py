@@ -6,9 +6,11 @@
   process, the jobs it submitted and the jobs SLURM recorded for the run (job-completion log) are
   the same number as the config implies, all COMPLETED in that partition, and the tables behind the
   figures equal a local run's (tests/results_compare.py says which timing fields are skipped).
-- A simulation whose first attempt outlives its SLURM time limit (runtime_min = 1 minute) is
-  killed by SLURM (TIMEOUT) and resubmitted once with twice the time, as the profile promises
-  (run_md asks runtime_min * attempt minutes), and the second attempt completes.
+- A simulation whose first attempt outlives its SLURM time limit (runtime_min = 1 minute; the
+  test pauses it to make sure) is killed by SLURM (TIMEOUT), saving its checkpoint on SLURM's
+  SIGTERM, and resubmitted once with twice the time, as the profile promises (run_md asks
+  runtime_min * attempt minutes); the second attempt resumes from the checkpoint, completes, and
+  its result equals an uninterrupted local run's.
 
 Needs `sinfo` to answer and the partition $SLURM_PARTITION (default `local`, as .ci/slurm-up makes
 it) to exist; job records are read from the job-completion log (JobCompType=jobcomp/filetxt), so
@@ -21,6 +23,7 @@ from __future__ import annotations
 import json
 import os
 import re
+import signal
 import subprocess
 import time
 from datetime import datetime
@@ -30,8 +33,8 @@ import pytest
 import yaml
 
 from granshear import config as gcfg
-from results_compare import (ROOT, SNAKEMAKE, compare_results, copy_workflow, numba_cache_dir,
-                             result_files, run)
+from results_compare import (ROOT, SNAKEMAKE, _diff_json, compare_results, copy_workflow,
+                             numba_cache_dir, result_files, run)
 
 PARTITION = os.environ.get("SLURM_PARTITION", "local")
 RUN_TIMEOUT = 1800  # a guard against a hang only
@@ -211,107 +214,140 @@ def test_slurm_tables_equal_local(slurm_run, local_results):
 
 # -- time limit and retry ---------------------------------------------------------------------
 
-# slurmctld enforces time limits in its background loop every 30 s, so with a 1-minute limit a
-# job is killed 60-90 s after it starts. The simulation below is sized (from a timed local run of
-# the same point) to take ~105 s in its SLURM job: surely over 90 s (killed on attempt 1), surely
-# under 120 s (done on attempt 2 with 2 minutes).
-TARGET_S = 105.0
+# A simulation of Fig. 1's first point (EDMD, N = 256) with runtime_min = 1, sized from a short
+# local run to take ~SIM_S seconds here, runs through the profile. Once its loop runs (its first
+# progress line) the test pauses the simulation process (SIGSTOP), standing for a node too slow
+# to finish in time: so the job outlives its 1-minute limit whatever this machine's speed, and
+# SLURM ends it (slurmctld checks limits every 30 s: 60-90 s after the start), with SIGCONT and
+# SIGTERM first, then SIGKILL KillWait seconds later. On SIGTERM the simulation saves its state
+# (granshear.checkpoint; the periodic saves are off here, md.checkpoint_every_s = 1 h, so the
+# checkpoint can only come from the signal) and exits. Snakemake resubmits the job with
+# runtime_min * attempt = 2 minutes; the retry resumes from the checkpoint, completes, and its
+# result equals an uninterrupted local run of the same point, field by field (wall clock aside).
+# The window this leaves for the machine's speed: the loop must still run when its first
+# progress line comes (after 10 s of it), and the rest must fit the retry's 2 minutes with the
+# job's start-up: a factor ~3 either way from the local sizing.
+SIM_S = 35.0
 POINT = dict(fig="fig1", engine="edmd", e1="0.99", e2="0.8", gamma_dot="0.01", branch="unique",
              seed="7")
 N_PARTICLES = 256
+KW = dict(n_particles=N_PARTICLES, phi=0.01, seed=7)
+PROGRESS = re.compile(r"\d+/\d+ coll \(")   # granshear.progress's line: the sample loop runs
 
 
-def _time_run(cpp: float) -> float:
-    """Wall time of the test point's simulation at ``cpp`` collisions per particle, run here
-    (same kernels cache as the workflow's jobs)."""
-    code = ("import time, granshear.edmd as m; t=time.perf_counter();"
-            f"m.run_shear(0.99, 0.8, 0.01, n_particles={N_PARTICLES}, "
-            f"collisions_per_particle={cpp}, phi=0.01, seed=7);"
-            "print(time.perf_counter()-t)")
+def _local_run(cpp: float, out: Path) -> dict:
+    """The test point's simulation at ``cpp`` collisions per particle, run here in a subprocess
+    (with the workflow's kernel cache): its result as the workflow writes it."""
+    t_init = gcfg.start_temperature(0.99, 0.8, 0.01, "unique", phi=0.01)[0]
+    code = ("import json, sys, granshear.edmd as m; from granshear.io import write_json;"
+            "kw = json.loads(sys.argv[1]); write_json(sys.argv[2], "
+            "m.run_shear(0.99, 0.8, 0.01, **kw).to_dict())")
+    kw = dict(KW, collisions_per_particle=cpp, T_init=t_init, rel_error=None)
     cache = str(Path(numba_cache_dir()) / gcfg.source_digest())
-    r = subprocess.run([str(Path(SNAKEMAKE).with_name("python")), "-c", code],
-                       capture_output=True, text=True, timeout=300,
+    r = subprocess.run([str(Path(SNAKEMAKE).with_name("python")), "-c", code, json.dumps(kw),
+                        str(out)], capture_output=True, text=True, timeout=600,
                        env={**env(), "NUMBA_CACHE_DIR": cache})
     assert r.returncode == 0, r.stderr
-    return float(r.stdout.split()[-1])
+    return json.loads(out.read_text())
 
 
-def md_job_overhead(wd: Path, out: str, recs: list[dict]) -> float:
-    """The fixed cost of a run_md SLURM job (job step, Snakemake start, imports, loading cached
-    kernels): median over the CI-grid run's simulations of SLURM run time minus the simulation's
-    own wall time."""
-    seconds = {r["JobId"]: _seconds(r) for r in recs}
-    extra = []
-    for jobid, wc in re.findall(r"submitted with SLURM jobid (\d+) \(log: \S*/rule_run_md/(\S+)/",
-                                out):
-        fig, engine, e1, e2, gd, branch, seed = wc.split("_")
-        res = (wd / f"results/md/{fig}/{engine}/e1_{e1}_e2_{e2}/gd_{gd}_{branch}_s{seed}.json")
-        extra.append(seconds[jobid] - json.loads(res.read_text())["result"]["wall_seconds"])
-    assert extra, "no run_md job found in the CI-grid run's output"
-    return max(0.0, sorted(extra)[len(extra) // 2])
+def _simulation_pids(wd: Path) -> list[int]:
+    """The processes running the run_md script (Snakemake runs ``python .../tmpXXX.run_md.py``)
+    in ``wd``: the job's simulation, not its Snakemake."""
+    pids = []
+    for d in Path("/proc").iterdir():
+        try:
+            argv = (d / "cmdline").read_bytes().split(b"\0")
+            if (d.name.isdigit() and len(argv) > 1 and argv[1].endswith(b"run_md.py")
+                    and Path(os.readlink(d / "cwd")) == wd):
+                pids.append(int(d.name))
+        except OSError:
+            pass
+    return pids
 
 
-def test_time_limit_kill_is_retried_with_twice_the_time(slurm_run, jobcomp):
-    wd, _, recs, _ = slurm_run
-    overhead_s = md_job_overhead(wd, (wd / "snakemake.out").read_text(), recs)
-    # simulation time per collision per particle at this size, from two short local runs
-    a, b = 1000.0, 3000.0
-    ta, tb = _time_run(a), _time_run(b)
-    slope = (tb - ta) / (b - a)
-    cpp = round((TARGET_S - overhead_s - (ta - slope * a)) / slope, -2)
-    assert slope > 0 and cpp >= 100, ("a SLURM job's fixed cost leaves no time for a simulation "
-                                      "to fill", ta, tb, overhead_s)
+def _wait(cond, timeout: float, proc: subprocess.Popen, what: str):
+    t0 = time.monotonic()
+    while (v := cond()) in (None, False, []):
+        assert proc.poll() is None, f"Snakemake ended before {what}"
+        assert time.monotonic() - t0 < timeout, f"no {what} after {timeout:.0f} s"
+        time.sleep(0.1)
+    return v
 
-    # Sized from local timings; should the SLURM job still come out shorter than its first
-    # limit (not killed) or longer than twice it, the size is corrected from the SLURM run time
-    # just seen and the point is run again under a new seed (new result file), at most three
-    # times in all (a shared VM's speed can change several-fold within minutes). Whatever the
-    # size, the retry must have asked for 2 minutes.
-    seeds = ("7", "8", "9")
-    for attempt_set, seed in enumerate(seeds):
-        last = attempt_set == len(seeds) - 1
-        point = {**POINT, "seed": seed}
-        (wd / "timeout.yaml").write_text(yaml.safe_dump({"md": {"fig1": {
-            "n_particles": N_PARTICLES, "collisions_per_particle": float(cpp),
-            "runtime_min": 1}}}))
-        target = ("results/md/{fig}/{engine}/e1_{e1}_e2_{e2}/gd_{gamma_dot}_{branch}_s{seed}.json"
-                  .format(**point))
-        t0 = time.monotonic()
-        # (the target first: --configfile would take it for one more config file)
-        r = run([SNAKEMAKE, target, *slurm_args(), "--configfile", "config/ci.yaml",
-                 "timeout.yaml"], cwd=wd, timeout=RUN_TIMEOUT, env=env(),
-                log=wd / f"timeout_{seed}.out")
-        out = r.stdout + r.stderr
-        info = (f"cpp={cpp:g} (local {ta:.1f} s at {a:g}, {tb:.1f} s at {b:g}; job overhead "
-                f"{overhead_s:.1f} s), run {time.monotonic() - t0:.0f} s")
-        s = run_summary(out)
-        assert s["run_id"] and s["submitted"], info + "\n" + out[-5000:]
-        md = sorted(wait_for_records(jobcomp, s["run_id"], len(s["submitted"])),
-                    key=lambda x: int(x["JobId"]))
-        assert [x["JobId"] for x in md] == sorted(s["submitted"], key=int), (info, md)
-        first = md[0]
-        assert first["TimeLimit"] == "1", (info, first)
-        if first["JobState"] == "COMPLETED" and not last:
-            # too short, not killed: resize from this very job (its simulation's own wall time
-            # and the rest of its SLURM run time), measured under the conditions of the retry
-            sim_s = json.loads((wd / target).read_text())["result"]["wall_seconds"]
-            cpp = round(cpp * (TARGET_S - (_seconds(first) - sim_s)) / sim_s, -2)
-            continue
-        assert first["JobState"] == "TIMEOUT", (info, first)
-        assert len(md) == 2, (info, md)
-        second = md[1]
-        assert second["TimeLimit"] == "2", (info, second)  # runtime_min * attempt
-        if second["JobState"] == "TIMEOUT" and not last:
-            cpp = round(cpp * 0.75, -2)  # too long even for 2 minutes
-            continue
-        assert second["JobState"] == "COMPLETED", (info, second)
-        assert r.returncode == 0, info + "\n" + out[-5000:]
-        d = json.loads((wd / target).read_text())
-        assert d["params"]["collisions_per_particle"] == cpp
-        assert d["result"]["seed"] == int(seed)
-        print(f"time-limit retry: {info}; attempt 1 TIMEOUT after {_seconds(first):.0f} s of "
-              f"its 1 min, attempt 2 COMPLETED in {_seconds(second):.0f} s of its 2 min")
-        break
+
+def test_time_limit_kill_is_retried_with_twice_the_time(slurm_run, jobcomp, tmp_path):
+    wd, _, _, _ = slurm_run
+    wd = wd.resolve()
+    # size: seconds per collision per particle from a short local run (start-up included: errs
+    # on the short side)
+    t = _local_run(2000.0, tmp_path / "size.json")["result"]["wall_seconds"]
+    cpp = round(2000.0 * SIM_S / t, -2)
+    point = POINT
+    (wd / "timeout.yaml").write_text(yaml.safe_dump({"md": {
+        "checkpoint_every_s": 3600.0,
+        "fig1": {"n_particles": N_PARTICLES, "collisions_per_particle": float(cpp),
+                 "rel_error": None, "runtime_min": 1}}}))
+    target = ("results/md/{fig}/{engine}/e1_{e1}_e2_{e2}/gd_{gamma_dot}_{branch}_s{seed}.json"
+              .format(**point))
+    job_log = wd / target.replace("results/md/", "results/logs/md/").replace(".json", ".log")
+    ckpt = wd / (target + ".ckpt")
+    t0 = time.monotonic()
+    # (the target first: --configfile would take it for one more config file)
+    with open(wd / "timeout.out", "w") as out:
+        proc = subprocess.Popen([SNAKEMAKE, target, *slurm_args(), "--configfile",
+                                 "config/ci.yaml", "timeout.yaml"], cwd=wd, env=env(),
+                                stdout=out, stderr=subprocess.STDOUT, text=True)
+    try:
+        # attempt 1: pause the simulation once its sample loop runs (its first progress line)
+        _wait(lambda: job_log.exists() and PROGRESS.search(job_log.read_text()), 300, proc,
+              "progress line in the job's log")
+        pids = _wait(lambda: _simulation_pids(wd), 30, proc, "simulation process")
+        assert len(pids) == 1, pids
+        t_stop = time.time()
+        os.kill(pids[0], signal.SIGSTOP)
+        # while it is paused: the uninterrupted reference run of the same point, here
+        ref = _local_run(float(cpp), tmp_path / "ref.json")
+        # SLURM's SIGTERM: the state is saved (the only way a checkpoint comes about here)
+        head = _wait(lambda: _header(ckpt), 300, proc, "checkpoint after SLURM's SIGTERM")
+        r_code = proc.wait(timeout=RUN_TIMEOUT)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    out = (wd / "timeout.out").read_text()
+    info = (f"cpp={cpp:g} (local run {t:.1f} s at 2000), simulation {ref['result']['wall_seconds']:.0f} s "
+            f"locally, paused {time.time() - t_stop:.0f} s before the end, run "
+            f"{time.monotonic() - t0:.0f} s")
+    assert r_code == 0, info + "\n" + out[-5000:]
+    s = run_summary(out)
+    assert s["run_id"] and set(s["remote"]) == {"run_md"} and len(s["submitted"]) == 2, (info, s)
+    md = sorted(wait_for_records(jobcomp, s["run_id"], 2), key=lambda x: int(x["JobId"]))
+    assert [x["JobId"] for x in md] == sorted(s["submitted"], key=int), (info, md)
+    first, second = md
+    assert (first["TimeLimit"], first["JobState"]) == ("1", "TIMEOUT"), (info, first)
+    assert (second["TimeLimit"], second["JobState"]) == ("2", "COMPLETED"), (info, second)
+    # the checkpoint was written at SLURM's kill, after the pause, and the retry continued it
+    assert head["progress"]["saved_unix"] > t_stop, (info, head)
+    assert 0 < head["progress"]["n_collisions"] < N_PARTICLES * cpp, (info, head)
+    log_text = job_log.read_text()
+    assert "resumed from checkpoint" in log_text, info + "\n" + log_text
+    assert not ckpt.exists()
+    d = json.loads((wd / target).read_text())
+    assert d["params"]["collisions_per_particle"] == cpp and d["result"]["seed"] == 7
+    problems: list[str] = []
+    _diff_json(ref, d["result"], "result", problems)
+    assert problems == [], (info, problems)
+    print(f"time-limit retry: {info}; attempt 1 TIMEOUT after {_seconds(first):.0f} s of its "
+          f"1 min (checkpoint at SIGTERM after {head['progress']['n_collisions']} collisions), "
+          f"attempt 2 resumed, COMPLETED in {_seconds(second):.0f} s of its 2 min")
+
+
+def _header(path: Path) -> dict | None:
+    """A checkpoint's header, None while there is none (it is written atomically)."""
+    from granshear.checkpoint import read_header
+    try:
+        return read_header(path)
+    except OSError:
+        return None
 
 
 def _seconds(rec) -> float:

@@ -2,8 +2,12 @@
 
 The fast tests are dry runs (seconds). The end-to-end test (`-m slow`, ~1 min on 2 cores) runs the
 CI configuration with tiny DSMC runs in a temporary copy of the workflow, checks every figure and
-table is written with provenance, and that extending a grid reruns only the new jobs.
+table is written with provenance, and that extending a grid reruns only the new jobs. In CI
+(.ci/run sets GRANSHEAR_LOCAL_RESULTS=results) it checks the pipeline run CI has just made of
+config/ci.yaml instead (EDMD for Figs. 1-2, both engines in the comparison), by dry runs in that
+work tree, rather than running the same grid a second time.
 """
+import os
 import re
 import shutil
 import subprocess
@@ -14,6 +18,7 @@ import pytest
 import yaml
 
 from granshear import config as gcfg
+from results_compare import numba_cache_dir
 
 ROOT = Path(__file__).resolve().parents[1]
 SNAKEMAKE = str(Path(sys.executable).with_name("snakemake"))
@@ -99,13 +104,23 @@ def test_lint_only_environment_advice(workdir):
 
 
 @pytest.mark.slow
-def test_end_to_end_tiny(workdir):
-    # the CI grids with tiny DSMC runs (the MD engine has its own tests)
-    (workdir / "tiny.yaml").write_text(yaml.safe_dump(
-        {"md": {"fig1": {"engine": "dsmc"}, "fig2": {"engine": "dsmc"}}}))
-    args = ["-c2", "--configfile", "config/ci.yaml", "tiny.yaml"]
-    r = snakemake(*args, cwd=workdir, timeout=900)
-    assert r.returncode == 0, r.stdout + r.stderr
+def test_end_to_end_tiny(workdir, tmp_path):
+    given = os.environ.get("GRANSHEAR_LOCAL_RESULTS")
+    if given:
+        # CI (.ci/run): the pipeline's own run of config/ci.yaml, made just before in the work
+        # tree holding ``given``; its rerun decisions are checked there by dry runs only
+        workdir = Path(given).resolve().parent
+        assert (workdir / "Snakefile").is_file(), f"GRANSHEAR_LOCAL_RESULTS={given}: no work tree"
+        configs, extra = ["config/ci.yaml"], []
+    else:
+        # the CI grids with tiny DSMC runs (the MD engine has its own tests), with the kernel
+        # cache of the other workflow tests (keyed by the package's sources)
+        (workdir / "tiny.yaml").write_text(yaml.safe_dump(
+            {"md": {"fig1": {"engine": "dsmc"}, "fig2": {"engine": "dsmc"}}}))
+        configs = ["config/ci.yaml", "tiny.yaml"]
+        extra = ["--config", f"numba_cache_dir={numba_cache_dir()}"]
+        r = snakemake("-c2", "--configfile", *configs, *extra, cwd=workdir, timeout=900)
+        assert r.returncode == 0, r.stdout + r.stderr
     for f in FIGURES:
         p = workdir / f
         assert p.exists() and p.stat().st_size > 1000, f
@@ -130,15 +145,16 @@ def test_end_to_end_tiny(workdir):
 
     # nothing to do on a second run (but the JIT warm-up, if someone edited the engine meanwhile:
     # it depends on the engine's sources, and reruns alone without rerunning the simulations)
-    r = snakemake("-n", *args, cwd=workdir)
+    r = snakemake("-n", "-c2", "--configfile", *configs, *extra, cwd=workdir)
     assert r.returncode == 0, r.stdout + r.stderr
     if "Nothing to be done" not in r.stdout + r.stderr:
-        assert job_counts(r.stdout) == {"warmup_numba": 1}, r.stdout
+        assert set(job_counts(r.stdout)) == {"warmup_numba"}, r.stdout
 
     # extending the Fig. 3 sweep by one e1 reruns that curve and Fig. 3 only
     ci = load("ci.yaml")
-    (workdir / "more.yaml").write_text(yaml.safe_dump({"fig3": {"e1": ci["fig3"]["e1"] + [0.6]}}))
-    r = snakemake("-n", *args, "more.yaml", cwd=workdir)
+    more = tmp_path / "more.yaml"
+    more.write_text(yaml.safe_dump({"fig3": {"e1": ci["fig3"]["e1"] + [0.6]}}))
+    r = snakemake("-n", "-c2", "--configfile", *configs, str(more), *extra, cwd=workdir)
     assert r.returncode == 0, r.stdout + r.stderr
     counts = job_counts(r.stdout)
     counts.pop("warmup_numba", None)

@@ -56,6 +56,11 @@ def _slurm_reason() -> str | None:
 
 
 _REASON = _slurm_reason() if Path(SNAKEMAKE).exists() else "snakemake not in the venv"
+# CI (.ci/run, after .ci/slurm-up) sets GRANSHEAR_REQUIRE_SLURM=1: there a missing SLURM is a
+# failure, not a skip
+REQUIRED = os.environ.get("GRANSHEAR_REQUIRE_SLURM") == "1"
+if _REASON is not None and REQUIRED:
+    pytest.fail(f"GRANSHEAR_REQUIRE_SLURM=1 but {_REASON}", pytrace=False)
 pytestmark = [pytest.mark.slurm, pytest.mark.skipif(_REASON is not None, reason=_REASON or "")]
 
 
@@ -69,7 +74,7 @@ def slurm_config() -> dict:
 def jobcomp() -> Path:
     cfg = slurm_config()
     if cfg.get("JobCompType") != "jobcomp/filetxt":
-        pytest.skip("needs SLURM's job-completion log (JobCompType=jobcomp/filetxt, as "
+        (pytest.fail if REQUIRED else pytest.skip)("needs SLURM's job-completion log (JobCompType=jobcomp/filetxt, as "
                     f".ci/slurm-up sets it), this SLURM has {cfg.get('JobCompType')}")
     return Path(cfg["JobCompLoc"])
 

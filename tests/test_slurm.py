@@ -280,13 +280,12 @@ def _wait(cond, timeout: float, proc: subprocess.Popen, what: str):
     return v
 
 
-def test_time_limit_kill_is_retried_with_twice_the_time(slurm_run, jobcomp, tmp_path):
-    wd, _, _, _ = slurm_run
-    wd = wd.resolve()
-    # size: seconds per collision per particle from a short local run (start-up included: errs
-    # on the short side)
-    t = _local_run(2000.0, tmp_path / "size.json")["result"]["wall_seconds"]
-    cpp = round(2000.0 * SIM_S / t, -2)
+def test_time_limit_kill_is_retried_with_twice_the_time(jobcomp, tmp_path):
+    wd = copy_workflow(tmp_path / "wf").resolve()
+    # size: the engine's speed here, from a short local run of the point
+    sizing = _local_run(2000.0, tmp_path / "size.json")
+    rate = sizing["extra"]["collisions_per_second"]
+    cpp = round(SIM_S * rate / N_PARTICLES, -2)
     point = POINT
     (wd / "timeout.yaml").write_text(yaml.safe_dump({"md": {
         "checkpoint_every_s": 3600.0,
@@ -296,6 +295,13 @@ def test_time_limit_kill_is_retried_with_twice_the_time(slurm_run, jobcomp, tmp_
               .format(**point))
     job_log = wd / target.replace("results/md/", "results/logs/md/").replace(".json", ".log")
     ckpt = wd / (target + ".ckpt")
+    # the engine's JIT warm-up here (a local job, kernels from the shared cache), so that the
+    # SLURM run below has the simulation alone to submit
+    r = run([SNAKEMAKE, "results/md/warmup/edmd.done", "--workflow-profile", "none", "-c1",
+             "--configfile", "config/ci.yaml", "timeout.yaml",
+             "--config", f"numba_cache_dir={numba_cache_dir()}"], cwd=wd, timeout=RUN_TIMEOUT,
+            env=env())
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     t0 = time.monotonic()
     # (the target first: --configfile would take it for one more config file)
     with open(wd / "timeout.out", "w") as out:
@@ -319,7 +325,7 @@ def test_time_limit_kill_is_retried_with_twice_the_time(slurm_run, jobcomp, tmp_
         if proc.poll() is None:
             proc.kill()
     out = (wd / "timeout.out").read_text()
-    info = (f"cpp={cpp:g} (local run {t:.1f} s at 2000), simulation {ref['result']['wall_seconds']:.0f} s "
+    info = (f"cpp={cpp:g} (local run at cpp 2000: {rate:.0f} coll/s), simulation {ref['wall_seconds']:.0f} s "
             f"locally, paused {time.time() - t_stop:.0f} s before the end, run "
             f"{time.monotonic() - t0:.0f} s")
     assert r_code == 0, info + "\n" + out[-5000:]
@@ -348,10 +354,10 @@ def test_time_limit_kill_is_retried_with_twice_the_time(slurm_run, jobcomp, tmp_
 
 def _header(path: Path) -> dict | None:
     """A checkpoint's header, None while there is none (it is written atomically)."""
-    from granshear.checkpoint import read_header
+    from granshear.checkpoint import CheckpointError, read_header
     try:
-        return read_header(path)
-    except OSError:
+        return read_header(path) if path.exists() else None
+    except CheckpointError:             # removed between the two calls
         return None
 
 

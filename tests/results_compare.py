@@ -57,12 +57,14 @@ def snakemake_cmd(*args) -> list[str]:
 
 
 def result_files(results: Path) -> dict[str, Path]:
-    """Result files under ``results`` by relative path: tables, JSON, figures (logs and the
-    unfinished ``.*.part-*`` temporaries excluded)."""
+    """Result files under ``results`` by relative path: tables, JSON, figures (logs, the
+    unfinished ``.*.part-*`` temporaries and a ``snakemake --report`` page built from the run,
+    ``report.html``, excluded)."""
     out = {}
     for p in results.rglob("*"):
         rel = p.relative_to(results)
-        if p.is_file() and rel.parts[0] != "logs" and not p.name.startswith("."):
+        if (p.is_file() and rel.parts[0] != "logs" and not p.name.startswith(".")
+                and str(rel) != "report.html"):
             out[str(rel)] = p
     return out
 

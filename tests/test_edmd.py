@@ -772,3 +772,37 @@ def test_comoving_bad_input_and_unsheared():
     assert System(COMOVING_MIN_N, gamma_dot=0.05, seed=1).comoving      # the default
     assert not System(COMOVING_MIN_N - 1, gamma_dot=0.05, seed=1).comoving
     assert not System(COMOVING_MIN_N, gamma_dot=0.0, seed=1).comoving
+
+
+def test_density_index_uniform_near_one_and_clusters_flagged():
+    from granshear.edmd.shear import CLUSTER_INDEX_MAX, clustering, density_index
+    rng = np.random.default_rng(5)
+    N, nb, ns = 4000, 12, 200
+    # ideal-gas positions (phi -> 0, S(0) = 1): multinomial slab counts, index 1 on average
+    uni = np.stack([rng.multinomial(N, np.full(nb, 1.0 / nb), size=(ns, 3))], 0)[0].astype(float)
+    idx = density_index(uni, N, 1e-12)
+    assert idx.shape == (ns, 3) and abs(idx.mean() - 1.0) < 0.05
+    flags = []
+    ok, info = clustering(uni, N, 1e-12, flags)
+    assert ok and not flags and set(info["density_index"]) == {"x", "y", "z"}
+    # a band: along z every particle in a third of the slabs
+    band = uni.copy()
+    band[:, 2] = 0.0
+    band[:, 2, : nb // 3] = N / (nb // 3)
+    flags = []
+    ok, info = clustering(band, N, 1e-12, flags)
+    assert ok is False and info["density_index"]["z"] > CLUSTER_INDEX_MAX
+    assert flags and flags[0].startswith("clustered(")
+    # along the flow x the index is raised in every dense sheared state: not a clustering signal
+    flags = []
+    streak = uni.copy()
+    streak[:, 0] = band[:, 2]
+    assert clustering(streak, N, 1e-12, flags)[0] and not flags
+
+
+def test_run_shear_reports_density_index():
+    r = edmd.run_shear(0.8, 0.8, 0.05, n_particles=300, collisions_per_particle=60, seed=2)
+    cl = r.extra["profiles"]["clustering"]
+    # a dilute sheared gas in a small box is uniform: indices of order 1
+    assert all(0.5 < v < 2.0 for v in cl["density_index"].values()), cl
+    assert cl["n_slabs"] >= 4 and not any(f.startswith("clustered") for f in r.flags)

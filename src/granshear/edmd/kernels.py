@@ -1452,6 +1452,20 @@ def y_profile(pos, vel, gd, L, nbins, counts, vxsum):
 
 
 @njit(cache=True, _nrt=False)
+def slab_counts(pos, L, nbins, out):
+    """Add to ``out[a, b]`` the number of particles in slab b of nbins along axis a = x, y, z
+    (positions folded into the box; all particles at the same time)."""
+    for i in range(pos.shape[0]):
+        for a in range(3):
+            q = pos[i, a]
+            q -= L * math.floor(q / L)
+            b = int(q / L * nbins)
+            if b >= nbins:
+                b = nbins - 1
+            out[a, b] += 1.0
+
+
+@njit(cache=True, _nrt=False)
 def peculiar_temperature(pos, gd, L):
     """T = sum m V^2 / (3 N) with V = v - gd (y - L/2) e_x, y folded into [0, L) (all particles at
     the same time). One pass, no copies: System.chunk_dt needs T once per chunk, and the numpy form

@@ -248,6 +248,54 @@ def homogeneity(counts, vxsum, N, T, flags, zmax=5.0):
     return ok, prof
 
 
+#: A run whose slab-count variance along y or z (time average over the steady samples, in units
+#: of a uniform fluid's, :func:`density_index`) exceeds this is flagged ``clustered`` and not
+#: homogeneous. Measured with benchmarks/density_boxes.py (constant e = 0.5-0.9, φ = 0.05-0.3,
+#: boxes of 12-44 d): uniform boxes 0.9-2.3 along y and z; where uniform shear broke (T rising
+#: through the run) 3.7-50, above 6.5 in all but one slow onset. Along the flow x the index is
+#: 2-3.8 in every dense sheared state, uniform or not, and does not grow with the box: reported,
+#: not used. The dilute gas of the letter's figures gives 1.0-1.1.
+CLUSTER_INDEX_MAX = 5.0
+
+
+def slab_bins(L: float) -> int:
+    """Slabs of about 3 d for the density index (at least 4): thin slabs would measure the
+    hard-sphere packing, not clusters or bands."""
+    return max(4, int(round(L / 3.0)))
+
+
+def density_index(counts, N: int, phi: float) -> np.ndarray:
+    """Variance of slab counts over the variance of a uniform fluid's, per sample and axis.
+
+    counts: (n_samples, 3, n_slabs). A uniform fluid's is mean (1 − 1/n_slabs) S(0), with S(0) =
+    (1 − φ)^4 / (1 + 4φ + 4φ² − 4φ³ + φ⁴) the Carnahan–Starling structure factor at k = 0; of
+    order 1 for uniform shear, growing with the box where clusters or bands form. Returns
+    (n_samples, 3).
+    """
+    nb = counts.shape[-1]
+    s0 = (1.0 - phi) ** 4 / (1.0 + 4 * phi + 4 * phi ** 2 - 4 * phi ** 3 + phi ** 4)
+    mean = N / nb
+    return counts.var(axis=-1) / (mean * (1.0 - 1.0 / nb) * s0)
+
+
+def clustering(counts, N: int, phi: float, flags: list) -> tuple[bool | None, dict]:
+    """Time-averaged density indices along x, y, z over the steady samples (``counts``:
+    (n_samples, 3, n_slabs)); flags ``clustered`` when the index along y or z exceeds
+    :data:`CLUSTER_INDEX_MAX`."""
+    if counts.shape[0] < 20:
+        return None, {}
+    idx = density_index(counts, N, phi)
+    m = idx.mean(axis=0)
+    info = {"density_index": dict(zip("xyz", map(float, m))),
+            "density_index_max": dict(zip("xyz", map(float, idx.max(axis=0)))),
+            "density_index_threshold": CLUSTER_INDEX_MAX, "n_slabs": int(counts.shape[-1])}
+    ok = bool(m[1:].max() <= CLUSTER_INDEX_MAX)
+    if not ok:
+        flags.append("clustered(" + ", ".join(f"index_{a}={v:.1f}" for a, v in zip("xyz", m))
+                     + ")")
+    return ok, info
+
+
 
 
 # ============================================================================ the engine's part
@@ -303,6 +351,8 @@ class ShearRun:
         self.S = np.zeros((cap, 16))        # per-sample: dt, acc[0:15]
         self.prof_c = np.zeros((cap, self.n_bins))
         self.prof_v = np.zeros((cap, self.n_bins))
+        self.n_slabs = slab_bins(self.sys.L)
+        self.slabs = np.zeros((cap, 3, self.n_slabs))   # per-sample slab counts along x, y, z
         self.n_samples = 0
         self.idle = 0
         self.n_events = 0.0
@@ -320,6 +370,7 @@ class ShearRun:
         self.S = np.concatenate([self.S, np.zeros_like(self.S)])
         self.prof_c = np.concatenate([self.prof_c, np.zeros_like(self.prof_c)])
         self.prof_v = np.concatenate([self.prof_v, np.zeros_like(self.prof_v)])
+        self.slabs = np.concatenate([self.slabs, np.zeros_like(self.slabs)])
 
     def advance(self):
         """One sample; a sample the budget ends inside is dropped (``finish`` syncs the rest)."""
@@ -339,6 +390,7 @@ class ShearRun:
         self.S[ns, 1:] = a[:15]
         K.y_profile(sysm.pos, sysm.vel, self.gamma_dot, sysm.L, self.n_bins, self.prof_c[ns],
                     self.prof_v[ns])
+        K.slab_counts(sysm.pos, sysm.L, self.n_slabs, self.slabs[ns])
         self.n_samples = ns = ns + 1
         Tcur = (a[K.A_KXX] + a[K.A_KYY] + a[K.A_KZZ]) / (3.0 * N * dt)
         self.prog.update(sysm.n_collisions, T=float(Tcur), t=float(sysm.time))
@@ -407,6 +459,10 @@ class ShearRun:
         res.homogeneous, prof = homogeneity(self.prof_c[i0:self.n_samples],
                                             self.prof_v[i0:self.n_samples], self.n_particles,
                                             res.T, flags)
+        uniform, prof["clustering"] = clustering(self.slabs[i0:self.n_samples],
+                                                 self.n_particles, self.phi, flags)
+        if uniform is False:
+            res.homogeneous = False
         ex.update(self.steady_info(an, series, res, prof))
         ex.update(self.references(an, res))
         if self.opt["keep_series"]:

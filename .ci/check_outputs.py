@@ -58,7 +58,9 @@ tables = sorted(root.rglob("*.csv"))
 if not tables:
     problems.append(f"no tables under {root}")
 for t in tables:
-    df = pd.read_csv(t)
+    # flags are text (";"-joined, empty when a run has none): a table whose runs all have none is
+    # not a numeric column of NaN
+    df = pd.read_csv(t, dtype={"flags": str})
     if df.empty:
         # a flow curve without an S-shape has no fold points: its folds table is header-only
         if t.parent.name != "folds" or not len(df.columns):

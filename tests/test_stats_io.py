@@ -152,6 +152,38 @@ def test_relaxation_floor_makes_short_run_bars_honest():
     assert bar2(1.0 / zeta / dt) < 0.82           # the former floor: too small
 
 
+def test_temperature_bar_is_honest_where_blocking_finds_an_early_plateau():
+    """T sampled once per relaxation time over a steady part of 150 of them (a short stopped run:
+    AR(1), τ = 1 sample, 400 runs). Blocking reaches a plateau on ~98 % of them, too early: its
+    mean bar² is ~0.78 of the exact variance of the mean. The error rule of T (steady_means, the
+    relaxation bound applied always) gives 1.04-1.09 (seeds 12-14; the max with Sokal's τ_int
+    errs on the safe side)."""
+    import math
+    tau_s, n, K = 1.0, 150, 400
+    rho = math.exp(-1.0 / tau_s)
+    k = np.arange(1, n)
+    var_true = (1 + 2 * np.sum((1 - k / n) * rho ** k)) / n
+    rng = np.random.default_rng(12)
+    X = np.empty((K, n))
+    X[:, 0] = rng.standard_normal(K)
+    z = math.sqrt(1 - rho * rho) * rng.standard_normal((K, n))
+    for i in range(1, n):
+        X[:, i] = rho * X[:, i - 1] + z[:, i]
+    converged = sum(not _flags_of(x, tau_s) for x in X) / K
+    rule = np.mean([stats.steady_means([], x, [], tau_s)["T_err"] ** 2 for x in X]) / var_true
+    blocking = np.mean([stats.mean_sem(x, [], "T", tau_s, slow=True)[1] ** 2
+                        for x in X]) / var_true
+    assert converged > 0.5
+    assert blocking < 0.85
+    assert 0.92 < rule < 1.15
+
+
+def _flags_of(x, tau_s):
+    flags = []
+    stats.mean_sem(x, flags, "T", tau_s, slow=True)
+    return flags
+
+
 def test_mean_sem_at_a_diverging_relaxation_time_stays_finite():
     """At a fold of the S-shape τ diverges (here ~1e17): the bar is at most ~√2 x the spread."""
     from granshear.sshape import fold_points

@@ -145,8 +145,16 @@ def integrated_autocorrelation_time(x, c: float = 5.0) -> tuple[float, bool]:
     return float(max(tau_int[ok[0]], 0.5)), True
 
 
+def _relaxation_bound(x, tau_floor: float) -> float:
+    """σ √(2 τ / n) with τ = max(Sokal's τ_int, ``tau_floor``), τ at most the series' length: a run
+    shorter than its relaxation time (at a fold of the S-shape, where it diverges) has no
+    independent samples, bar ~ its spread."""
+    tau = min(max(integrated_autocorrelation_time(x)[0], tau_floor), float(x.size))
+    return float(np.std(x, ddof=1) * math.sqrt(2.0 * tau / x.size))
+
+
 def mean_sem(x, flags: list, name: str, tau_floor: float = 0.5,
-             slow: bool = False) -> tuple[float, float]:
+             slow: bool = False, bound_always: bool = False) -> tuple[float, float]:
     """Mean and one standard error of a steady series; the error rule of every engine.
 
     Flyvbjerg–Petersen blocking (:func:`blocking_sem`) when it reaches a plateau. Otherwise
@@ -161,6 +169,13 @@ def mean_sem(x, flags: list, name: str, tau_floor: float = 0.5,
     stays finite where τ diverges); for series dominated by fast noise it overestimates. Fewer
     than 32 samples: flagged ``too_few_samples:<name>``, the error from even blocks (4 samples
     at least, else NaN).
+
+    ``bound_always`` (with ``slow``): the bound applies also where blocking reaches a plateau —
+    for a series whose fluctuations are the slow mode itself (T: the kinetic energy changes only
+    through dissipation and shear work), where the bound is the physical error and a plateau on a
+    short series (a few samples per relaxation time, ~100 relaxation times) is found too early:
+    there blocking alone gives mean bar² ~0.75-0.85 of the variance of the mean
+    (tests/test_stats_io.py).
     """
     x = np.asarray(x, dtype=float)
     if x.size < 32:
@@ -172,12 +187,9 @@ def mean_sem(x, flags: list, name: str, tau_floor: float = 0.5,
     if not ok:
         nb = int(min(20, max(4, x.size // max(2.0 * tau_floor, 1.0))))
         sem = max(sem, block_average(x, nb).sem)
-        if slow:
-            # tau at most the series' length: a run shorter than its relaxation time (at a fold
-            # of the S-shape, where it diverges) has no independent samples, bar ~ its spread
-            tau = min(max(integrated_autocorrelation_time(x)[0], tau_floor), float(x.size))
-            sem = max(sem, float(np.std(x, ddof=1) * math.sqrt(2.0 * tau / x.size)))
         flags.append(f"error_not_converged:{name}")
+    if slow and (bound_always or not ok):
+        sem = max(sem, _relaxation_bound(x, tau_floor))
     return float(np.mean(x)), float(sem)
 
 
@@ -214,7 +226,7 @@ def steady_means(named_series, T, flags: list, tau_floor: float, slow=(),
     :func:`mean_sem_following` on T; any other by :func:`mean_sem`, with the bound if in ``slow``.
     Which observables are which is the engine's choice (what its samples are)."""
     res = {}
-    res["T"], res["T_err"] = mean_sem(T, flags, "T", tau_floor, slow=True)
+    res["T"], res["T_err"] = mean_sem(T, flags, "T", tau_floor, slow=True, bound_always=True)
     for name, x in named_series:
         if name in following:
             res[name], res[name + "_err"] = mean_sem_following(x, T, res["T_err"], flags, name,

@@ -10,7 +10,8 @@ the time average over the steady part of the run.
   :func:`blocking_sem`, the Flyvbjerg–Petersen blocking analysis that checks the blocks are long enough.
 - :func:`mean_sem` / :func:`ratio_sem` — the error bar every engine reports: blocking when it
   converges, otherwise the larger of it, long blocks and (for observables that follow T) the
-  autocorrelation-time estimate with the physical relaxation time of T as a floor.
+  autocorrelation-time estimate with the physical relaxation time of T as a floor; for T itself
+  (:func:`steady_means`) that estimate is a lower bound of the bar always.
 """
 from __future__ import annotations
 

@@ -61,7 +61,8 @@ the larger of it and block averages (:func:`granshear.stats.block_average`) with
 than twice the physical relaxation time of T at fixed γ̇ (Grad's slowest eigenvalue at the
 run's T, scaled to the measured ζ: :func:`granshear.stats.relaxation_floor`; long near the folds
 of the S-shape, where T relaxes slowly), and for
-T and ΔT also σ √(2τ/n) (:func:`granshear.stats.mean_sem`, shared with the EDMD). The stresses
+T and ΔT also σ √(2τ/n) (:func:`granshear.stats.mean_sem`, shared with the EDMD; for T also
+where blocking converges). The stresses
 η, P_xy, P_yy − P_zz follow T slowly under fast noise: their error is that of their regression on
 T plus the residual's (:func:`granshear.stats.mean_sem_following`). Runs whose steady part spans fewer than 50 integrated
 autocorrelation times of T are flagged ``short_run`` (their error bars are too small by up to

@@ -11,7 +11,8 @@ Steady part: MSER-5 (:func:`granshear.stats.detect_transient`) on the T, eta and
 bars: the estimators of :mod:`granshear.stats` that the DSMC engine uses too.
 :func:`granshear.stats.mean_sem` for T and the kinetic anisotropy: Flyvbjerg–Petersen blocking
 when it reaches a plateau; otherwise (flagged) the larger of it, long blocks and σ √(2τ/n) with
-the relaxation time of T at fixed γ̇ (:func:`granshear.stats.relaxation_floor`) as the floor of τ
+the relaxation time of T at fixed γ̇ (:func:`granshear.stats.relaxation_floor`) as the floor of τ;
+for T σ √(2τ/n) is a lower bound of the bar also where blocking has a plateau
 (slow near the folds of the S-shape, where the former fixed 20-block estimate was measured to be 3.5-10x too small:
 bench_trade_md.py). The stresses (η, P_xy, ...) follow T on the slow time scale under fast virial
 noise: their error is that of their regression on T plus the residual's

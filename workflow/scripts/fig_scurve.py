@@ -187,7 +187,9 @@ ax.set_xlabel(r"ramp rate $d\ln\dot\gamma^*/dt^*$" if kind == "log"
               else r"ramp rate $d\dot\gamma^*/dt^*$")
 ax.set_ylabel(r"jump delay $|\ln(\dot\gamma^*_\mathrm{jump} / \dot\gamma^*_\mathrm{fold})|$")
 ax.set_title("(d) jumps converge to the folds")
-ax.legend(loc="upper left")
+if len(done):
+    ax.set_ylim(top=50.0 * np.nanmax(done["delay"]))  # room for the legend above the symbols
+ax.legend(loc="upper left", fontsize=6)
 n_missing = int((~jumps["completed"].astype(bool)).sum())
 if n_missing:
     ax.text(0.98, 0.03, f"{n_missing} sweep(s) too fast to jump: not drawn", transform=ax.transAxes,

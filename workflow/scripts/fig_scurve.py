@@ -187,8 +187,9 @@ ax.set_xlabel(r"ramp rate $d\ln\dot\gamma^*/dt^*$" if kind == "log"
               else r"ramp rate $d\dot\gamma^*/dt^*$")
 ax.set_ylabel(r"jump delay $|\ln(\dot\gamma^*_\mathrm{jump} / \dot\gamma^*_\mathrm{fold})|$")
 ax.set_title("(d) jumps converge to the folds")
-if len(done):
-    ax.set_ylim(top=50.0 * np.nanmax(done["delay"]))  # room for the legend above the symbols
+d_max = float(np.nanmax(done["delay"], initial=0.0)) if len(done) else 0.0
+if np.isfinite(d_max) and d_max > 0:
+    ax.set_ylim(top=50.0 * d_max)  # room for the legend above the symbols
 ax.legend(loc="upper left", fontsize=6)
 n_missing = int((~jumps["completed"].astype(bool)).sum())
 if n_missing:

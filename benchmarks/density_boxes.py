@@ -31,6 +31,7 @@ import numpy as np
 
 from granshear import drive
 from granshear import enskog as en
+from granshear import theory
 from granshear.edmd import shear as es
 from granshear.io import provenance, write_json
 
@@ -45,15 +46,10 @@ RUNS = [
 ]
 
 
-def s0_cs(phi):
-    """Carnahan–Starling S(k=0) = n k_B T κ_T of the hard-sphere fluid."""
-    return (1.0 - phi) ** 4 / (1.0 + 4 * phi + 4 * phi ** 2 - 4 * phi ** 3 + phi ** 4)
-
-
 def density_indices(pos, L, phi, cell=4.0):
     """Variance/(mean S(0)) of the bin counts of the positions along x, y, z and in cubes."""
     p = pos - L * np.floor(pos / L)
-    s0 = s0_cs(phi)
+    s0 = theory.structure_factor_cs(phi)
     nb = max(4, int(round(L / 3.0)))
     out = {"n_bins_1d": nb}
     for k, name in enumerate("xyz"):

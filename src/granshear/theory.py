@@ -172,6 +172,13 @@ def chi_carnahan_starling(phi):
     return (1.0 - 0.5 * phi) / (1.0 - phi) ** 3
 
 
+def structure_factor_cs(phi):
+    """S(k → 0) = n k_B T κ_T of the hard-sphere fluid, Carnahan–Starling:
+    (1 − φ)⁴ / (1 + 4φ + 4φ² − 4φ³ + φ⁴)."""
+    phi = check_phi(phi)
+    return (1.0 - phi) ** 4 / (1.0 + 4 * phi + 4 * phi ** 2 - 4 * phi ** 3 + phi ** 4)
+
+
 # ----------------------------------------------------------------------------- steady state
 @dataclass(frozen=True)
 class SteadyState:

@@ -255,7 +255,10 @@ def homogeneity(counts, vxsum, N, T, flags, zmax=5.0):
 #: boxes of 12-44 d): uniform boxes 0.9-2.3 along y and z; where uniform shear broke (T rising
 #: through the run) 3.7-50, above 6.5 in all but one slow onset. Along the flow x the index is
 #: 2-3.8 in every dense sheared state, uniform or not, and does not grow with the box: reported,
-#: not used. The dilute gas of the letter's figures gives 1.0-1.1.
+#: not used. The dilute gas of the letter's figures gives 1.0-1.1. The benchmark divides by
+#: mean S(0) without the multinomial 1 - 1/n_slabs (0.75-0.94 for its 4-15 slabs), so in this
+#: index its figures are up to 1.33x larger: uniform boxes up to 2.6 along y and z, broken ones
+#: from 4.0.
 CLUSTER_INDEX_MAX = 5.0
 
 
@@ -268,13 +271,13 @@ def slab_bins(L: float) -> int:
 def density_index(counts, N: int, phi: float) -> np.ndarray:
     """Variance of slab counts over the variance of a uniform fluid's, per sample and axis.
 
-    counts: (n_samples, 3, n_slabs). A uniform fluid's is mean (1 − 1/n_slabs) S(0), with S(0) =
-    (1 − φ)^4 / (1 + 4φ + 4φ² − 4φ³ + φ⁴) the Carnahan–Starling structure factor at k = 0; of
+    counts: (n_samples, 3, n_slabs). A uniform fluid's is mean (1 − 1/n_slabs) S(0), with S(0) the
+    Carnahan–Starling structure factor at k = 0 (:func:`granshear.theory.structure_factor_cs`); of
     order 1 for uniform shear, growing with the box where clusters or bands form. Returns
     (n_samples, 3).
     """
     nb = counts.shape[-1]
-    s0 = (1.0 - phi) ** 4 / (1.0 + 4 * phi + 4 * phi ** 2 - 4 * phi ** 3 + phi ** 4)
+    s0 = theory.structure_factor_cs(phi)
     mean = N / nb
     return counts.var(axis=-1) / (mean * (1.0 - 1.0 / nb) * s0)
 

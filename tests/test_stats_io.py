@@ -136,14 +136,7 @@ def test_relaxation_floor_makes_short_run_bars_honest():
     floor, tau, _ = stats.relaxation_floor(0.8, 0.8, T, zeta, dt)
     rho = math.exp(-1.0 / floor)                   # the true correlation time, in samples
     n, K = int(10 * floor), 400
-    k = np.arange(1, n)
-    var_true = (1 + 2 * np.sum((1 - k / n) * rho ** k)) / n
-    rng = np.random.default_rng(11)
-    X = np.empty((K, n))
-    X[:, 0] = rng.standard_normal(K)
-    z = math.sqrt(1 - rho * rho) * rng.standard_normal((K, n))
-    for i in range(1, n):
-        X[:, i] = rho * X[:, i - 1] + z[:, i]
+    X, var_true = _ar1_runs(rho, n, K, seed=11)
 
     def bar2(fl):
         return np.mean([stats.mean_sem(x, [], "T", fl, slow=True)[1] ** 2 for x in X]) / var_true
@@ -161,14 +154,7 @@ def test_temperature_bar_is_honest_where_blocking_finds_an_early_plateau():
     import math
     tau_s, n, K = 1.0, 150, 400
     rho = math.exp(-1.0 / tau_s)
-    k = np.arange(1, n)
-    var_true = (1 + 2 * np.sum((1 - k / n) * rho ** k)) / n
-    rng = np.random.default_rng(12)
-    X = np.empty((K, n))
-    X[:, 0] = rng.standard_normal(K)
-    z = math.sqrt(1 - rho * rho) * rng.standard_normal((K, n))
-    for i in range(1, n):
-        X[:, i] = rho * X[:, i - 1] + z[:, i]
+    X, var_true = _ar1_runs(rho, n, K, seed=12)
     converged = sum(not _flags_of(x, tau_s) for x in X) / K
     rule = np.mean([stats.steady_means([], x, [], tau_s)["T_err"] ** 2 for x in X]) / var_true
     blocking = np.mean([stats.mean_sem(x, [], "T", tau_s, slow=True)[1] ** 2
@@ -176,6 +162,20 @@ def test_temperature_bar_is_honest_where_blocking_finds_an_early_plateau():
     assert converged > 0.5
     assert blocking < 0.85
     assert 0.92 < rule < 1.15
+
+
+def _ar1_runs(rho, n, K, seed):
+    """K stationary AR(1) series of n unit-variance samples with lag-1 correlation rho, and the
+    exact variance of their mean."""
+    k = np.arange(1, n)
+    var_true = (1 + 2 * np.sum((1 - k / n) * rho ** k)) / n
+    rng = np.random.default_rng(seed)
+    X = np.empty((K, n))
+    X[:, 0] = rng.standard_normal(K)
+    z = math.sqrt(1 - rho * rho) * rng.standard_normal((K, n))
+    for i in range(1, n):
+        X[:, i] = rho * X[:, i - 1] + z[:, i]
+    return X, var_true
 
 
 def _flags_of(x, tau_s):

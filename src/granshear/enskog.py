@@ -377,17 +377,22 @@ class EnskogState:
         return pd.DataFrame(cols)
 
 
+def _checked_roots(e1, e2, T, phi, v_c, n_mu, n_az):
+    """The arguments checked, T's shape and flattened values, and a*(T) at each (the energy
+    balance's root): what every function of the steady state starts from."""
+    e1, e2 = check_pair(e1, e2)
+    phi = check_phi(phi)
+    T = check_T(T)
+    Tf = T.ravel()
+    return e1, e2, phi, T.shape, Tf, _solve_astar(e1, e2, Tf, phi, v_c, n_mu, n_az)
+
+
 def steady_state(e1, e2, T, *, phi, v_c=1.0, n_mu=N_MU, n_az=N_AZ) -> EnskogState:
     """The Enskog–Grad steady state of the step law (e1, e2) at temperatures ``T`` and volume
     fraction ``phi``: γ̇*, ΔT* (kinetic, (P^k_xx − P^k_yy)/n), P_xy* (total, kinetic, collisional),
     η* = −P_xy/γ̇ (and its two parts), P_yy − P_zz, the pressure tr P/3, ζ*, the collision
     frequency per particle and the fraction of collisions above v_c; arrays of the shape of T."""
-    e1, e2 = check_pair(e1, e2)
-    phi = check_phi(phi)
-    T = check_T(T)
-    shape = T.shape
-    Tf = T.ravel()
-    a = _solve_astar(e1, e2, Tf, phi, v_c, n_mu, n_az)
+    e1, e2, phi, shape, Tf, a = _checked_roots(e1, e2, T, phi, v_c, n_mu, n_az)
     R, M, pi, at = _residual(e1, e2, Tf, a, phi, v_c, n_mu, n_az)
     q = a / at                                   # 1 unless a* < A_FLOOR (Newtonian scaling)
     g = a * np.sqrt(Tf)
@@ -429,12 +434,7 @@ def dlog_gamma_dot_dlog_T(e1, e2, T, *, phi, v_c=1.0, n_mu=N_MU, n_az=N_AZ):
     s = 1/2 − (∂R/∂ln T)/(∂R/∂ln a*) (implicit function theorem); the partial derivatives are
     central differences of R with step ``H_FD`` (R is smooth; the error is O(H_FD²) ≈ 1e-10).
     """
-    e1, e2 = check_pair(e1, e2)
-    phi = check_phi(phi)
-    T = check_T(T)
-    shape = T.shape
-    Tf = T.ravel()
-    a = _solve_astar(e1, e2, Tf, phi, v_c, n_mu, n_az)
+    e1, e2, phi, shape, Tf, a = _checked_roots(e1, e2, T, phi, v_c, n_mu, n_az)
     h = H_FD
 
     def R(aa, TT):

@@ -113,11 +113,11 @@ def test_error_target_needs_steady_and_enough_relaxation_times():
 
 
 def test_minimum_length_is_the_engines():
-    """drive.run takes min_steady_tau from the engine: EDMD 20 relaxation times, DSMC 50. With a
+    """drive.run takes min_steady_tau from the engine: EDMD 30 relaxation times, DSMC 80. With a
     target met at once (tiny noise) the minimum alone sets the stop."""
     from granshear.dsmc.shear import ShearRun as DSMCRun
     from granshear.edmd.shear import ShearRun as EDMDRun
-    assert EDMDRun.min_steady_tau == 20.0 and DSMCRun.min_steady_tau == 50.0
+    assert EDMDRun.min_steady_tau == 30.0 and DSMCRun.min_steady_tau == 80.0
     stops = {}
     for m in (20.0, 50.0):
         eng = AR1Engine(sigma=1e-5, tau=20.0, seed=2)

@@ -156,11 +156,12 @@ class ErrorTarget:
     relaxation times of T (``tau_floor_samples`` of the analysis), nor while the analysis calls
     the run not steady or flags it ``short_run`` (the DSMC's own test, 50 integrated
     autocorrelation times of T, below which its bars can be up to 2x small). :func:`run` takes
-    the minimum from the engine: 20 for the EDMD, 50 for the DSMC. Measured at e = 0.8,
-    gamma_dot* = 0.02, 1 % (benchmarks/bench_rel_error.py, docs/speed_accuracy.md): the EDMD's
-    seed spread is 0.91/1.14x the request (T, eta; 32 seeds) with 20 and 0.58/0.70x with 50 at
-    twice the cost, its bars 1.3-1.4x below the spread with either (a stop rule that reads the
-    bars this often stops when they happen to be low). ``quantities``: whose errors count (T only at
+    the minimum from the engine: 30 for the EDMD, 80 for the DSMC. The minimum is what keeps the
+    stopped runs' bars honest: a short steady part has a noisy bar, and a rule that reads it
+    stops where it happens to be low. At e = 0.8, gamma_dot* = 0.02, 1 %, 64 seeds
+    (benchmarks/bench_stop_rule.py, docs/speed_accuracy.md) the stopped runs' deviation from the
+    reference over their bar (T, eta) is EDMD 1.29/1.17 with a minimum of 20, 1.09/0.97 with 30
+    (15 % more samples); DSMC see the table there. ``quantities``: whose errors count (T only at
     gamma_dot = 0, where there is no eta).
     """
 

@@ -105,9 +105,12 @@ class ShearRun:
 
     name = "dsmc"
     min_samples = 1            # the analysis copes with any non-empty trace
-    # with rel_error: no stop before 50 relaxation times of T (the DSMC's bars are up to 2x small
-    # in shorter runs; the analysis flags short_run below 50 tau_int(T) as well)
-    min_steady_tau = 50.0
+    # with rel_error: no stop before 80 relaxation times of T (the analysis flags short_run below
+    # 50 tau_int(T) as well). At e = 0.8, gamma_dot* = 0.02, 1 %, 64 seeds, every run stops at the
+    # first check the minimum allows, with deviation / bar for T, eta 1.16/1.03 at 50 and
+    # 1.01/0.95 at 80 (1.5x the samples): the first ~100 relaxation times after the detected
+    # transient still relax by ~0.2 % (benchmarks/bench_stop_rule.py, bench_bar_pieces.py)
+    min_steady_tau = 80.0
 
     def __init__(self, sysm, law, gamma_dot, phi, seed, T_init, T_grad, init_P, init, flags,
                  keep_trace):

@@ -326,10 +326,11 @@ class ShearRun:
 
     name = "edmd"
     min_samples = 10           # fewer: no averages (flagged too_few_samples)
-    # with rel_error: no stop before the steady part spans this many relaxation times of T
-    # (20: at e = 0.8, gamma_dot* = 0.02, 1 %, 32 seeds, the seed spread is 0.91/1.14x the request
-    # for T/eta; 50 doubles the cost for spread/bar 1.31/1.11 vs 1.42/1.27, bench_rel_error.py)
-    min_steady_tau = 20.0
+    # with rel_error: no stop before the steady part spans this many relaxation times of T.
+    # At e = 0.8, gamma_dot* = 0.02, 1 %, 64 seeds (benchmarks/bench_stop_rule.py) the stopped
+    # runs' deviation / bar for T, eta is 1.29/1.17 with 20 (runs stopping at the first check 20
+    # allows: 1.75/1.61), 1.09/0.97 with 30 at 15 % more samples, 1.03/0.91 with 50 at twice them
+    min_steady_tau = 30.0
     idle_limit = 1000          # samples without a collision before the run is called stalled
 
     def __init__(self, law, N, cpp, phi, gamma_dot, T_init, T_grad, seed, budget, opt):

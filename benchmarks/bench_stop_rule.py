@@ -85,10 +85,7 @@ def replay(ns: int, analyse, cpp, rel_error: float, min_tau: float) -> dict:
             continue
         flags: list[str] = []
         a = analyse(n, flags)
-        n_steady = n - int(a["i0"])
-        if a["steady"] and n_steady >= max(t.min_steady, min_tau * a["tau_floor_samples"]) \
-                and not any(f.startswith("short_run") for f in flags):
-            n_allowed += 1
+        n_allowed += t.long_enough(a, n, flags)
         if t.met(a, n, flags):
             return dict(stopped=True, n=n, cpp=float(cpp[n - 1]), first=n_allowed == 1,
                         T=a["T"], eta=a["eta"],

@@ -190,12 +190,17 @@ class ErrorTarget:
         self.next_check = max(int(math.ceil(n_samples * self.growth)), n_samples + self.min_step)
         return self.satisfied(an, n_samples, flags)
 
-    def satisfied(self, an: dict | None, n_samples: int, flags=()) -> bool:
-        """Whether the analysis ``an`` of ``n_samples`` samples meets the target (no record)."""
+    def long_enough(self, an: dict | None, n_samples: int, flags=()) -> bool:
+        """Whether the run may stop at all here: steady, not ``short_run``, and its steady part
+        at least the minimum length (whatever its errors)."""
         if an is None or not an["steady"] or any(f.startswith("short_run") for f in flags):
             return False
         n_steady = n_samples - int(an["i0"])
-        if n_steady < max(self.min_steady, self.min_steady_tau * an["tau_floor_samples"]):
+        return n_steady >= max(self.min_steady, self.min_steady_tau * an["tau_floor_samples"])
+
+    def satisfied(self, an: dict | None, n_samples: int, flags=()) -> bool:
+        """Whether the analysis ``an`` of ``n_samples`` samples meets the target (no record)."""
+        if not self.long_enough(an, n_samples, flags):
             return False
         rel = [relative_error(an, q) for q in self.quantities]
         return all(math.isfinite(r) and r <= self.rel_error for r in rel)

@@ -80,14 +80,18 @@ def replay(ns: int, analyse, cpp, rel_error: float, min_tau: float) -> dict:
     """The error target's checks on the prefixes: where it stops and what it reports there."""
     t = drive.ErrorTarget(rel_error, ("T", "eta"), min_steady_tau=min_tau)
     n_allowed = 0            # checks at which the minimum length allowed a stop
+    first_bars = None        # (T, eta) relative bars at the first of them
     for n in range(1, ns + 1):
         if not t.due(n):
             continue
         flags: list[str] = []
         a = analyse(n, flags)
         n_allowed += t.long_enough(a, n, flags)
+        if n_allowed == 1 and first_bars is None:
+            first_bars = (drive.relative_error(a, "T"), drive.relative_error(a, "eta"))
         if t.met(a, n, flags):
             return dict(stopped=True, n=n, cpp=float(cpp[n - 1]), first=n_allowed == 1,
+                        first_bars=first_bars,
                         T=a["T"], eta=a["eta"],
                         rT=drive.relative_error(a, "T"), reta=drive.relative_error(a, "eta"))
     return dict(stopped=False, n=ns)
@@ -137,8 +141,9 @@ def main():
           f"{a.rel_error:g}, {a.seeds} seeds of {a.cpp:g} collisions/particle; dev = rms deviation "
           f"from the full runs' mean (ratios +-{unc:.2f})")
     print("| min (relaxation times) | stops | median stop: samples, collisions/particle | dev/request T*, eta | "
-          "dev/bar T*, eta (all) | first allowed check: runs, dev/bar | later: runs, dev/bar |")
-    print("|---|---|---|---|---|---|---|")
+          "dev/bar T*, eta (all) | first allowed check: runs, dev/bar | later: runs, dev/bar | "
+          "bars' relative scatter at the first allowed check T*, eta |")
+    print("|---|---|---|---|---|---|---|---|")
     for m in a.min_tau:
         stops = [s for s in runs[m] if s["stopped"]]
         if len(stops) < 2:
@@ -152,10 +157,13 @@ def main():
             row[g] = summarise(sel, ref, a.rel_error) if len(sel) >= 2 else dict(n_runs=len(sel))
             cells.append(f"{len(sel)}, " + (f"{row[g]['T']['dev_over_bar']:.2f} / {row[g]['eta']['dev_over_bar']:.2f}"
                                              if len(sel) >= 2 else "-"))
+        fb = np.array([s["first_bars"] for s in stops if s["first_bars"] is not None])
+        row["bar_scatter_at_first_allowed_check"] = (fb.std(axis=0, ddof=1) / fb.mean(axis=0)).tolist()
         al = row["all"]
         print(f"| {m:g} | {len(stops)}/{len(runs[m])} | {al['median_stop_samples']:.0f}, {al['median_stop_cpp']:.0f} | "
               f"{al['T']['dev_over_request']:.2f} / {al['eta']['dev_over_request']:.2f} | "
-              f"{al['T']['dev_over_bar']:.2f} / {al['eta']['dev_over_bar']:.2f} | {cells[0]} | {cells[1]} |")
+              f"{al['T']['dev_over_bar']:.2f} / {al['eta']['dev_over_bar']:.2f} | {cells[0]} | {cells[1]} | "
+              f"{row['bar_scatter_at_first_allowed_check'][0]:.2f} / {row['bar_scatter_at_first_allowed_check'][1]:.2f} |")
         rows.append(row)
     write_json(OUT / f"stop_rule_{a.engine}.json",
                dict(rows=rows, reference=ref, ratio_uncertainty=unc,

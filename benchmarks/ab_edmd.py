@@ -12,7 +12,8 @@ numba keys the cache by source path) with optional ``@key=value`` settings: ``ce
 d), ``N``, ``bpe`` and ``target`` (calendar buckets per entry, events per bucket), ``relabel``
 (System's collisions per particle between renumberings in cell order, 0 = off), ``hugepages``
 (0/1: System's huge-page arena), ``interleave`` (0/1), ``comoving`` (0/1: cells that move
-with the flow), ``tilt`` (their largest tilt, 0.5 or 1) and ``state``:
+with the flow), ``tilt`` (their largest tilt, 0.5 or 1), ``margin`` (System's cell_margin, in
+d) and ``state``:
 ``bench`` (default: sheared (0.8, 0.99) at Grad's T = 1), ``e0.8``, ``e0.9`` (constant e, Bagnold
 state at T = 1), ``lower`` ((0.8, 0.99), gamma_dot* = 0.0142, Grad's lower-branch T: the paper's
 strongly sheared state), ``elastic`` (unsheared); phi = 0.01, N = 10^4 unless ``N`` is set. Prints, per variant,
@@ -31,7 +32,7 @@ from pathlib import Path
 
 OUT = Path(__file__).resolve().parent / "out" / "ab_edmd.json"
 KEYS = {"cell": float, "N": int, "bpe": float, "target": float, "relabel": float, "state": str,
-        "hugepages": int, "interleave": int, "comoving": int, "tilt": float}
+        "hugepages": int, "interleave": int, "comoving": int, "tilt": float, "margin": float}
 #: (e1, e2, gamma_dot or None = Grad's at T, T or "lower" = Grad's lower-branch T at gamma_dot)
 STATES = {"bench": (0.8, 0.99, None, 1.0), "e0.8": (0.8, 0.8, None, 1.0),
           "e0.9": (0.9, 0.9, None, 1.0), "lower": (0.8, 0.99, 0.0142, "lower"),
@@ -76,6 +77,8 @@ def load(src, kw):
             extra_sys[k] = bool(kw[k])
     if "tilt" in kw:
         extra_sys["comoving_tilt"] = kw["tilt"]
+    if "margin" in kw:
+        extra_sys["cell_margin"] = kw["margin"]
     alloc = system.CQ.cq_alloc
     if "bpe" in kw or "target" in kw:
         extra = {a: kw[b] for a, b in (("buckets_per_entry", "bpe"), ("target", "target"))

@@ -12,6 +12,7 @@ from granshear import edmd
 from granshear.edmd import InelasticCollapseError, System, enskog_collision_frequency
 from granshear.edmd import kernels as K
 from granshear.edmd.reference import reference_run
+from granshear.edmd.system import DEFAULT_CELL_MARGIN, cell_margin_bound
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -376,8 +377,12 @@ def test_packed_cell_coordinates_follow_the_cells():
         assert i in members
     np.testing.assert_array_equal(c, s.cell)
     x = s.positions()
+    mg = s.cell_margin          # a particle may be up to the margin beyond an inner face
+    assert mg > 0.5
     for a, ca in enumerate((cx, cy, cz)):
-        assert np.all(x[:, a] >= ca * s.ell - 1e-9) and np.all(x[:, a] <= (ca + 1) * s.ell + 1e-9)
+        lo = ca * s.ell - mg * (ca > 0) - 1e-9
+        hi = (ca + 1) * s.ell + mg * (ca < nc - 1) + 1e-9
+        assert np.all((x[:, a] >= lo) & (x[:, a] <= hi))
     assert set(np.unique(d)) <= set(range(6))
 
 
@@ -736,7 +741,7 @@ def test_comoving_cells_next_collision_equals_brute_force(gd, tilt, cell_size):
 
 def test_comoving_cells_follow_the_sheared_frame():
     """In a long run with regrids, every particle sits in the co-moving cell of its
-    xi = x - s (y - L/2) (up to round-off at a face), the calendar and cell records stay
+    xi = x - s (y - L/2) (up to round-off at a face; with margins, within its cell's margin), the calendar and cell records stay
     consistent, no pair overlaps, and there are fewer cell crossings per collision than with
     the lab-frame cells of the same state."""
     kw = dict(gamma_dot=0.12, e1=0.8, e2=0.8, T_init=1.0, seed=2)   # γ̇L/√T ~ 6
@@ -755,9 +760,14 @@ def test_comoving_cells_follow_the_sheared_frame():
     s_t = float(b.fp[K.F_S0])
     xi = b.pos[:, 0] - s_t * (b.pos[:, 1] - 0.5 * b.L)
     assert np.all((xi > -1e-9) & (xi < b.L + 1e-9))
-    cx = b.cell % b.nc
-    far = np.abs(xi / b.ell - np.rint(xi / b.ell)) > 1e-9
-    np.testing.assert_array_equal(np.floor(xi / b.ell)[far].astype(int), cx[far])
+    assert b.cell_margin == min(DEFAULT_CELL_MARGIN, cell_margin_bound(b.nc, b.ell, True, 0.5))
+    assert b.cell_margin > 0.9
+    _outside_proper_cell(b)        # each within its cell's margin (asserted there)
+    m = System(3000, comoving=True, cell_margin=0.0, **kw)
+    m.run(n_collisions=20000)
+    xi = m.pos[:, 0] - float(m.fp[K.F_S0]) * (m.pos[:, 1] - 0.5 * m.L)
+    far = np.abs(xi / m.ell - np.rint(xi / m.ell)) > 1e-9
+    np.testing.assert_array_equal(np.floor(xi / m.ell)[far].astype(int), (m.cell % m.nc)[far])
     print(f"crossings per collision: lab cells {cross[0]:.2f}, co-moving {cross[1]:.2f}")
     assert cross[1] < 0.9 * cross[0]
 
@@ -806,3 +816,83 @@ def test_run_shear_reports_density_index():
     # a dilute sheared gas in a small box is uniform: indices of order 1
     assert all(0.5 < v < 2.0 for v in cl["density_index"].values()), cl
     assert cl["n_slabs"] >= 4 and not any(f.startswith("clustered") for f in r.flags)
+
+
+# ----------------------------------------------------------------------------- cell margins
+@pytest.mark.parametrize("gd,comoving,tilt", [(0.6, False, 0.5), (0.6, True, 0.5),
+                                              (-0.55, True, 1.0), (0.0, False, 0.5)])
+def test_cell_margin_next_collision_equals_brute_force(gd, comoving, tilt):
+    """Cells with the default margin (a particle leaves its cell only 1 d beyond an inner face;
+    0.41 d, the largest allowed, for 9 cells of tilt <= 1): from 300 successive states of a strongly sheared inelastic run (γ̇L/√T ~ 20; lab-frame
+    cells with their column shifts, co-moving cells with regrids at both tilt bounds), the
+    engine's next collision is the brute-force earliest one over all pairs and 27 images, while
+    many particles sit outside their cell proper, within the margin."""
+    e1, e2 = 0.8, 0.95
+    s = System(500, gamma_dot=gd, e1=e1, e2=e2, T_init=1.0, seed=5, log_collisions=400,
+               comoving=comoving, comoving_tilt=tilt, cell_margin=None)
+    bound = cell_margin_bound(s.nc, s.ell, s.comoving, tilt)
+    assert s.comoving == comoving and s.cell_margin == min(DEFAULT_CELL_MARGIN, bound)
+    assert s.cell_margin > (0.4 if tilt == 1.0 else 0.99)      # 9 cells of 3.3 d per side
+    s.run(n_collisions=100)
+    ref = np.zeros((1, 4))
+    outside = 0
+    for _ in range(300):
+        pos0, vel0 = s.positions(), s.velocities()
+        outside += int(np.sum(_outside_proper_cell(s)))
+        t_ref = s.time + reference_run(pos0, vel0, s.L, gd, float(s.fp[K.F_F0]), e1, e2, 1.0, 1,
+                                       ref)
+        s.run(n_collisions=1)
+        last = s.collision_log()[-1]
+        assert {int(last[1]), int(last[2])} == {int(ref[0, 1]), int(ref[0, 2])}
+        assert last[0] == pytest.approx(t_ref, rel=1e-11, abs=1e-11)
+        assert last[3] == pytest.approx(ref[0, 3], rel=1e-9)
+    assert outside > 300 * 500 * 0.05
+    assert s.check_calendar()
+
+
+def _outside_proper_cell(s):
+    """Per particle: outside its cell proper (cell coordinates packed in its state row), and an
+    AssertionError if it is farther out than the margin or beyond the box (synced state)."""
+    mg, ell, nc = s.cell_margin, s.ell, s.nc
+    c = s.cell
+    cc = np.stack([c % nc, (c // nc) % nc, c // (nc * nc)], axis=1)
+    x = s.pos.copy()
+    if s.comoving:
+        x[:, 0] -= float(s.fp[K.F_S0]) * (x[:, 1] - K.FRAME * s.L)   # xi
+    lo = cc * ell - mg * (cc > 0)
+    hi = (cc + 1) * ell + mg * (cc < nc - 1)
+    tol = 1e-9 * s.L
+    assert np.all((x >= lo - tol) & (x <= hi + tol))
+    return np.any((x < cc * ell - tol) | (x > (cc + 1) * ell + tol), axis=1)
+
+
+def test_cell_margin_same_physics_and_fewer_crossings():
+    """Margins change the trajectory only at round-off (same collisions until chaos), cost fewer
+    crossings per collision, and keep every particle within its cell's margin in a long run."""
+    kw = dict(gamma_dot=0.12, e1=0.8, e2=0.8, T_init=1.0, seed=2, log_collisions=200)
+    logs, cross = [], []
+    for mg in (0.0, 1.0):
+        s = System(3000, cell_margin=mg, **kw)
+        s.run(n_collisions=200)
+        logs.append(s.collision_log())
+        s.read_acc()
+        for _ in range(3):
+            s.run(n_collisions=6000)
+            assert s.check_calendar() and s.min_distance() > 1.0 - 1e-9
+            _outside_proper_cell(s)
+        acc = s.read_acc()
+        cross.append(acc[K.A_NCROSS] / acc[K.A_NCOLL])
+    assert _matching_prefix(logs[0], logs[1]) >= 100
+    print(f"crossings per collision: margin 0 {cross[0]:.2f}, margin 1 {cross[1]:.2f}")
+    assert cross[1] < 0.95 * cross[0]
+
+
+def test_cell_margin_bad_input():
+    with pytest.raises(ValueError, match=r"cell_margin must be in \[0, "):
+        System(2000, gamma_dot=0.1, cell_margin=1.5)
+    with pytest.raises(ValueError, match="cell_margin"):
+        System(2000, gamma_dot=0.1, cell_margin=-0.1)
+    # tilted co-moving cells are kept at least sqrt(1 + tilt^2) wide whatever cell_size asks
+    s = System(60, gamma_dot=0.5, comoving=True, comoving_tilt=1.0, cell_size=1.0)
+    assert s.ell >= math.sqrt(2.0)
+    assert (s.ell - 2.0 * s.cell_margin) / math.sqrt(2.0) >= 1.0 - 1e-12

@@ -43,7 +43,7 @@ from . import kernels as K
 from .system import System, chi_cs, enskog_collision_frequency
 
 _ALLOWED_EXTRA = ("cell_size", "sample_dt", "n_bins", "log_every", "keep_series", "progress_desc",
-                  "max_samples", "comoving")
+                  "max_samples", "comoving", "cell_margin")
 MAX_PARTICLES = 10_000_000
 MAX_CPP = 1e9
 
@@ -97,6 +97,10 @@ def run_options(extra: dict, N: int, T_init: float, phi: float) -> dict:
         raise ValueError(f"comoving must be None (the System's default), True or False, "
                          f"got {comoving!r}")
     opt["comoving"] = comoving
+    cell_margin = extra.get("cell_margin", None)
+    if cell_margin is not None:     # the System checks it against its cells' bound
+        cell_margin = drive.check_range("cell_margin", cell_margin, 0.0, 1e6, lo_open=False)
+    opt["cell_margin"] = cell_margin
     n_bins = extra.get("n_bins", None)
     if n_bins is None:
         n_bins = int(max(4, min(16, N // 50)))
@@ -341,7 +345,8 @@ class ShearRun:
         self.flags: list[str] = []
         self.t0 = time.perf_counter()
         self.sys = System(N, phi=phi, gamma_dot=gamma_dot, e1=law.e1, e2=law.e2, T_init=T_init,
-                          seed=seed, cell_size=opt["cell_size"], comoving=opt["comoving"])
+                          seed=seed, cell_size=opt["cell_size"], comoving=opt["comoving"],
+                          cell_margin=opt["cell_margin"])
         self.V = self.sys.L ** 3
         # a box smaller than a mean free path is a Knudsen gas, not the uniform dilute state of
         # the theory (at φ = 0.01: N below ~30); the run goes on, but says so
@@ -579,7 +584,8 @@ def run_shear(e1, e2, gamma_dot, *, n_particles, collisions_per_particle, phi=0.
     extra keywords: cell_size (target cell side in d), sample_dt (time per sample), n_bins (y
         profile bins), log_every (s), keep_series (put the per-sample series in extra),
         progress_desc, max_samples, comoving (cells that move with the flow: None = the
-        System's default, True, False)
+        System's default, True, False), cell_margin (System's cell_margin in d: None = its
+        default)
 
     Raises InelasticCollapseError (a RuntimeError) when the event rate diverges.
     """

@@ -48,6 +48,28 @@ INTERLEAVE_MIN_N = 20_000
 COMOVING_MIN_N = 10_000
 
 
+#: System(cell_margin=None): the cells' margin in d, capped by cell_margin_bound (measured,
+#: see docs/edmd.md)
+DEFAULT_CELL_MARGIN = 1.0
+
+
+def cell_margin_bound(nc: int, ell: float, comoving: bool, tilt: float) -> float:
+    """The largest cell margin m (in d) the cell lists allow (0 if none).
+
+    A particle stays in its cell until it is m beyond an inner face (kernels.crossing_time), so
+    particles of cells two apart are at least ell - 2m apart (ell / sqrt(1 + s^2) - 2m ... in
+    the tilted co-moving cells: (ell - 2m) / sqrt(1 + s^2)), which must stay >= d; and the raw
+    coordinate difference of two neighbours, at most 3 ell + 2m in x across the sheared boundary
+    (2 (ell + m)(1 + s) with co-moving cells), must stay below L / 2 so that the nearest image is
+    the one that can collide (as the interior fast path assumes)."""
+    L = nc * ell
+    if comoving:
+        m = min(0.5 * (ell - math.sqrt(1.0 + tilt * tilt)), 0.5 * (L / (2.0 * (1.0 + tilt)) - 2.0 * ell) - 1e-9 * L)
+    else:
+        m = min(0.5 * (ell - 1.0), 0.5 * (0.5 * L - 3.0 * ell) - 1e-9 * L)
+    return max(m, 0.0)
+
+
 def hugepage_arena(arrays):
     """Copies of ``arrays`` in one anonymous mapping advised MADV_HUGEPAGE (each 64-byte aligned),
     or the arrays themselves if the platform lacks it. The mapping lives as long as the views."""
@@ -124,7 +146,14 @@ class System:
                      at round-off (same physics). Default (None): on from N = COMOVING_MIN_N
                      (measured 1.0-1.1 at N = 10976, 1.38-1.45 at 108000 on strongly sheared
                      states, within noise of the lab-frame cells at 2000; docs/edmd.md)
-    comoving_tilt    : 0.5 (default) or 1.0, see comoving
+    comoving_tilt    : 0.5 (default) or 1.0, see comoving (the tilted cells are kept at least
+                     sqrt(1 + tilt^2) d wide: fewer cells if cell_size asks for smaller ones)
+    cell_margin      : a particle leaves its cell through an inner face only this far (in d)
+                     beyond it, so one that turns back after a crossing (a collision near the
+                     face) does not cross again at once; faces on the box boundary have none.
+                     0 <= cell_margin <= cell_margin_bound(...) (about (ell - 1)/2; the error
+                     names the bound). Default (None): DEFAULT_CELL_MARGIN, capped by the bound.
+                     0 gives the trajectory of the engine without margins bit for bit
     relabel          : collisions per particle between renumberings of the particles in cell
                      order (at a sync; kernels.relabel), 0 = never (default: measured, it does
                      not pay on this machine even at N = 10^5, see docs/edmd.md). Off while
@@ -140,7 +169,7 @@ class System:
                  box: float | None = None, log_collisions: int = 0,
                  relabel: float = 0.0, hugepages: bool = False,
                  interleave: bool | None = None, comoving: bool | None = None,
-                 comoving_tilt: float = 0.5):
+                 comoving_tilt: float = 0.5, cell_margin: float | None = None):
         if not (float(relabel) >= 0.0):
             raise ValueError(f"relabel must be >= 0 (collisions per particle between "
                              f"renumberings; 0 = never), got {relabel!r}")
@@ -175,12 +204,27 @@ class System:
         if comoving is None:
             comoving = N >= COMOVING_MIN_N and nc >= K.CM_MIN_NC
         self.comoving = bool(comoving) and float(gamma_dot) != 0.0
+        if self.comoving:
+            # tilted cells: two particles of x columns two apart are at least
+            # ell / sqrt(1 + s^2) apart, which must not be below d (cell_margin_bound)
+            nc = min(nc, int(L / math.sqrt(1.0 + float(comoving_tilt) ** 2)))
         if self.comoving and nc < K.CM_MIN_NC:
             raise ValueError(f"comoving=True needs at least {K.CM_MIN_NC} cells per side "
                              f"(L / cell_size), got {nc} (n_particles = {N}, phi = {phi}, "
                              f"cell_size = {target}): use more particles or smaller cells")
         self.nc = nc
         self.ell = L / nc
+        m_max = cell_margin_bound(nc, self.ell, self.comoving, float(comoving_tilt))
+        if cell_margin is None:
+            margin = min(DEFAULT_CELL_MARGIN, m_max)
+        else:
+            margin = float(cell_margin)
+            if not (0.0 <= margin <= m_max):
+                raise ValueError(
+                    f"cell_margin must be in [0, {m_max:.6g}] (in d) for {nc} cells of side "
+                    f"{self.ell:.6g} d{' (co-moving, tilt <= %g)' % comoving_tilt if self.comoving else ''}, "
+                    f"got {cell_margin!r}")
+        self.cell_margin = margin
         self.seed = seed
         rng = np.random.default_rng(seed)
 
@@ -262,6 +306,7 @@ class System:
         fp[K.F_F0] = f0
         fp[K.F_E1], fp[K.F_E2], fp[K.F_VC] = self.law.params
         fp[K.F_GDL] = self.gamma_dot * L
+        fp[K.F_MARGIN] = self.cell_margin
         ip[K.I_N] = N
         ip[K.I_NC] = nc
         jc = min(int(math.floor(f0 * nc)), nc - 1)

@@ -163,8 +163,17 @@ def test_near_elastic_long_agrees_with_boltzmann(e1):
     """
     ref = in_child(_dsmc, e1=e1, e2=0.999, gamma_dot=0.02, N=5000, cpp=4000, timeout=300)
     assert ref["steady"]
-    r = md(e1, 0.999, 0.02, 500, 4000, timeout=300)
-    assert assert_steady_means_within(r, dsmc_checks(r, ref, 0.999)) == "ok"
+    # 4000 collisions per particle are ~8 relaxation times (1/(1 - e^2) ~ 500): some runs are
+    # flagged not steady (measured for (0.999, 0.999), seeds 0-21: 1 of 22 without cell margins,
+    # 4 of 22 with, drift z 4.0-4.5; mean T 27.26 +- 0.15 and 27.15 +- 0.11, the same gas). Every
+    # run that says steady must be right, and one of three seeds must say so.
+    outcomes = []
+    for seed in (0, 1, 2):
+        r = md(e1, 0.999, 0.02, 500, 4000, seed=seed, timeout=300)
+        outcomes.append(assert_steady_means_within(r, dsmc_checks(r, ref, 0.999)))
+        if outcomes[-1] == "ok":
+            break
+    assert outcomes[-1] == "ok", outcomes
 
 
 # ----------------------------------------------------------------------------- strong dissipation

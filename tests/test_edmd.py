@@ -896,3 +896,22 @@ def test_cell_margin_bad_input():
     s = System(60, gamma_dot=0.5, comoving=True, comoving_tilt=1.0, cell_size=1.0)
     assert s.ell >= math.sqrt(2.0)
     assert (s.ell - 2.0 * s.cell_margin) / math.sqrt(2.0) >= 1.0 - 1e-12
+
+
+def test_calendar_width_follows_the_event_rate():
+    """The calendar's buckets hold ~target events (6) in steady runs: each sync adapts the width
+    to the rate of the chunk that ended (calendar.cq_rate_width). Without that, the first
+    estimate from a fresh state's keys stayed for the whole run: 23-27 events per bucket. The
+    width changes no trajectory."""
+    from granshear.edmd import calendar as CQ
+    s = System(2000, gamma_dot=0.0142, e1=0.8, e2=0.99, T_init=0.088, seed=1)
+    s.run(n_collisions=4000)
+    s.read_acc()
+    t0 = s.time
+    s.run(n_collisions=4000)
+    a = s.read_acc()
+    events = a[K.A_NCOLL] + a[K.A_NCROSS] + a[K.A_NINVALID] + a[K.A_NSHIFT]
+    per_bucket = events / (s.time - t0) * float(s.cqf[CQ.F_W])
+    target = float(s.cqf[CQ.F_TARGET])
+    assert 0.5 * target < per_bucket < 2.0 * target, per_bucket
+    assert s.check_calendar()

@@ -386,6 +386,24 @@ def cq_update(e, key, cqi, cqf, ci):
 
 
 @njit(cache=True, _nrt=False)
+def cq_rate_width(cqi, cqf, t):
+    """The bucket width for the event rate measured since the last (re)build, at time t (in
+    the keys' clock): target * (t - origin) / n_in, the rule of a year's end, within [w/64,
+    64 w] of the width w so far; w itself when fewer than CAP0 entries went through the
+    current set. For a caller that rebuilds more often than a year lasts (the MD's sync, every
+    chunk): without it the width of the first estimate stays for the whole run, and the
+    estimate from the keys of a fresh state is 4-5x too wide (measured: 23-27 events per
+    bucket instead of 6, each bucket's insertion sort O(n^2)). The order of events does not
+    depend on the width (a function of the keys alone)."""
+    w = cqf[F_W]
+    nin = cqi[I_NIN]
+    el = t - cqf[F_ORG]
+    if cqi[I_CUR] >= cqi[I_NB] or nin < CAP0 or not (el > 0.0) or not (el < INF):
+        return w
+    return min(max(cqf[F_TARGET] * el / nin, w / 64.0), w * 64.0)
+
+
+@njit(cache=True, _nrt=False)
 def cq_build(key, cqi, cqf, ci, w):
     """Build from arbitrary keys key[:M] (e.g. after the rebase key -= t). O(M + nb).
 

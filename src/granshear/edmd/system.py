@@ -396,6 +396,7 @@ class System:
             t = float(self.fp[K.F_TNOW])
             t = max(t, float(self.tloc.max()))
         K.sync_all(self.R, self.R, self.R, self.gamma_dot, self.L, self.acc, t)
+        w = float(CQ.cq_rate_width(self.cqi, self.cqf, t))   # before the rebase: same clock
         K.rebase(self.R, self.tcol, self.tcell, self.key, self.lastt, t)
         if self.relabel_every > 0.0 and self.n_collisions >= self._next_relabel:
             self._relabel()
@@ -412,10 +413,11 @@ class System:
             tsh = (self.ip[K.I_SNEXT] - self.fp[K.F_F0] * nc) / (self.gamma_dot * nc)
             self.key[self.N] = max(tsh, 0.0)
         # every key moved by -t: the calendar's buckets are rebuilt (O(N), once per chunk), with
-        # the width it has adapted to (re-estimating it from the keys took 2/3 of a sync; the
-        # queue still re-adapts at every year's end and when a bucket crowds; the order of
-        # events is a function of the keys alone, so this changes no trajectory)
-        CQ.cq_build(self.key, self.cqi, self.cqf, self.ci, float(self.cqf[CQ.F_W]))
+        # the width for the event rate of the chunk that ended (CQ.cq_rate_width: a chunk is
+        # far shorter than a calendar year, whose end would adapt it otherwise; re-estimating
+        # it from the keys took 2/3 of a sync). The order of events is a function of the keys
+        # alone, so the width changes no trajectory
+        CQ.cq_build(self.key, self.cqi, self.cqf, self.ci, w)
         self.fp[K.F_TNOW] = 0.0
         self.t_epoch += t
         self.fp[K.F_TEPOCH] = self.t_epoch

@@ -55,9 +55,13 @@ from granshear.restitution import e_step
 from .calendar import F_W as CQ_W, I_TOP as CQ_TOP, cq_build, cq_update, cq_update_inline
 
 # fp indices
-F_L, F_ELL, F_GD, F_F0, F_E1, F_E2, F_VC, F_GDL, F_TNOW, F_TEPOCH, F_S0, F_SMAX, F_MARGIN = \
-    range(13)
-N_FP = 13
+F_L, F_ELL, F_GD, F_F0, F_E1, F_E2, F_VC, F_GDL, F_TNOW, F_TEPOCH, F_S0, F_SMAX, F_MARGIN, \
+    F_NCF = range(14)
+N_FP = 14
+# fp[F_EDGE + 2 c], fp[F_EDGE + 2 c + 1]: the faces a particle of cell row c leaves it through,
+# downwards and upwards (c ell - margin, (c + 1) ell + margin; no margin on the box's faces),
+# the same along every axis (edge_table): fp has N_FP + 2 nc entries
+F_EDGE = N_FP
 # ip indices
 I_N, I_NC, I_J, I_SNEXT, I_NCOLL, I_NLOG, I_LOGCAP, I_BAD, I_TAG, I_CM = range(10)
 N_IP = 10
@@ -356,22 +360,29 @@ def row_cols(cx, cy, dy, nc, j):
     return r, cx - 1, 3
 
 
+def edge_table(fp, nc, ell, mg):
+    """Fill fp[F_EDGE:] (see F_EDGE): with mg = 0 the faces c ell and (c + 1) ell exactly as
+    the plain formula computes them. mg: the cells' margin (System's cell_margin): a particle
+    leaves its cell through an inner face only mg beyond it, so one that turns back after a
+    crossing does not cross again before it has moved 2 mg back."""
+    for c in range(nc):
+        fp[F_EDGE + 2 * c] = c * ell - mg * (c > 0)
+        fp[F_EDGE + 2 * c + 1] = (c + 1) * ell + mg * (c < nc - 1)
+
+
 @njit(cache=True, inline="always", _nrt=False)
-def crossing_time(i, t, pos, vel, cx, cy, cz, ell, mg, nc):
+def crossing_time(i, t, pos, vel, cx, cy, cz, fp):
     """(absolute time, direction) of particle i's next cell-boundary crossing; pos[i] is at t,
     in cell (cx, cy, cz). Written with selects, not branches: the signs of the velocity
-    components and which face comes first are coin flips for the branch predictor.
-
-    mg: the cells' margin (fp[F_MARGIN], see System's cell_margin): a particle leaves its cell
-    through an inner face only mg beyond it, so one that turns back after a crossing does not
-    cross again before it has moved 2 mg back (faces on the box's boundary have no margin)."""
+    components and which face comes first are coin flips for the branch predictor. The face
+    is read from the edge table (F_EDGE, with the cells' margin) at the index 2 c + (v > 0)."""
     best = INF
     d = -1
     for a in range(3):
         ca = cx if a == 0 else (cy if a == 1 else cz)
         v = pos[U(i), 3 + a]
         up = v > 0.0
-        edge = ((ca + 1) * ell + mg * (ca < nc - 1)) if up else (ca * ell - mg * (ca > 0))
+        edge = fp[U(F_EDGE + 2 * ca + np.int64(up))]
         dt = (edge - pos[U(i), a]) / v if v != 0.0 else INF
         da = 2 * a if up else 2 * a + 1
         if dt < best:
@@ -383,21 +394,22 @@ def crossing_time(i, t, pos, vel, cx, cy, cz, ell, mg, nc):
 
 
 @njit(cache=True, inline="always", _nrt=False)
-def crossing_time_cm(i, t, pos, cx, cy, cz, ell, s, gd, yc, mg, nc):
+def crossing_time_cm(i, t, pos, cx, cy, cz, ell, s, gd, yc, fp):
     """crossing_time for co-moving cells (see cm_cells): the x faces are the planes
     xi = x - s(t) (y - yc) = cx ell, (cx + 1) ell of the sheared frame, s(t) = s + gd (t' - t),
     so xi(t + u) = xi + w u - gd v_y u^2 with w = v_x - gd (y - yc) - s v_y (the peculiar
     velocity less the tilt's share): one quadratic root, the first exit (xi leaving the cell
     through a face). xi is clamped into the cell first, so a particle that round-off left a
     hair outside the face it just crossed does not cross back at once (it does only when it
-    moves back). y and z as in crossing_time; the margin mg as there (in xi for x)."""
+    moves back). y and z as in crossing_time; the faces with the margin as there (in xi for
+    x)."""
     best = INF
     d = -1
     for a in range(1, 3):
         ca = cy if a == 1 else cz
         v = pos[U(i), 3 + a]
         up = v > 0.0
-        edge = ((ca + 1) * ell + mg * (ca < nc - 1)) if up else (ca * ell - mg * (ca > 0))
+        edge = fp[U(F_EDGE + 2 * ca + np.int64(up))]
         dt = (edge - pos[U(i), a]) / v if v != 0.0 else INF
         da = 2 * a if up else 2 * a + 1
         if dt < best:
@@ -405,6 +417,8 @@ def crossing_time_cm(i, t, pos, cx, cy, cz, ell, s, gd, yc, mg, nc):
         best = min(dt, best)
     vy = pos[U(i), 4]
     yr = pos[U(i), 1] - yc
+    mg = fp[F_MARGIN]
+    nc = np.int64(fp[F_NCF])
     lo0 = cx * ell
     lo = lo0 - mg * (cx > 0)
     hi = (lo0 + ell) + mg * (cx < nc - 1)
@@ -439,12 +453,12 @@ def crossing_time_cm(i, t, pos, cx, cy, cz, ell, s, gd, yc, mg, nc):
 
 
 @njit(cache=True, inline="always", _nrt=False)
-def cross_time(i, t, pos, cx, cy, cz, ell, nc, cm, fp):
+def cross_time(i, t, pos, cx, cy, cz, ell, cm, fp):
     """The next crossing of particle i (at t): crossing_time, or crossing_time_cm if cm."""
     if cm:
         return crossing_time_cm(i, t, pos, cx, cy, cz, ell, fp[F_S0] + fp[F_GD] * t,
-                                fp[F_GD], FRAME * fp[F_L], fp[F_MARGIN], nc)
-    return crossing_time(i, t, pos, pos, cx, cy, cz, ell, fp[F_MARGIN], nc)
+                                fp[F_GD], FRAME * fp[F_L], fp)
+    return crossing_time(i, t, pos, pos, cx, cy, cz, fp)
 
 
 # --------------------------------------------------------------------------- scans
@@ -849,7 +863,7 @@ def regrid(t, pos, cells, link, tcol, pcol, ccol, tcell, count, key, cqi, cqf, c
     cm_cells(pos, cells, link, fp, ip, t, True)
     for i in range(N):
         cx, cy, cz, _ = pad_cell(i, pos)
-        tc, dc = cross_time(i, t, pos, cx, cy, cz, ell, nc, True, fp)
+        tc, dc = cross_time(i, t, pos, cx, cy, cz, ell, True, fp)
         tcell[i] = tc
         pad_set(i, cx, cy, cz, dc, pos)
         key[i] = min(tcol[i], tc)
@@ -934,7 +948,6 @@ def events(pos, vel, tloc, cells, link, tcol, pcol, ccol, tcell, count,
     e1 = fp[F_E1]
     e2 = fp[F_E2]
     vc = fp[F_VC]
-    mg = fp[F_MARGIN]
     sheared = gd != 0.0
     ncoll = 0
     nev = 0
@@ -1002,7 +1015,7 @@ def events(pos, vel, tloc, cells, link, tcol, pcol, ccol, tcell, count,
                 # directions are coin flips for the branch predictor. (Co-moving cells: an x
                 # face is no plane x = const, x stays.) An inner face: the particle is at the
                 # face plus the margin (crossing_time), mg inside its new cell
-                xe = (ca + 1 - neg) * ell + sg * mg
+                xe = fp[U(F_EDGE + 2 * ca + 1 - neg)]
                 pos[U(i), U(ax)] = pos[U(i), U(ax)] if (cm & (ax == 0)) else xe
                 cx += sg * (ax == 0)
                 cy += sg * (ax == 1)
@@ -1065,7 +1078,7 @@ def events(pos, vel, tloc, cells, link, tcol, pcol, ccol, tcell, count,
             cn = cx + nc * (cy + nc * cz)
             cell_remove(i, c_old, cells, link)
             cell_insert(i, cn, cells, link)
-            tc, dc = cross_time(i, t, pos, cx, cy, cz, ell, nc, cm, fp)
+            tc, dc = cross_time(i, t, pos, cx, cy, cz, ell, cm, fp)
             tcell[U(i)] = tc
             pad_set(i, cx, cy, cz, dc, pos)
             if interior(cx, cy, cz, nc):
@@ -1163,11 +1176,11 @@ def events(pos, vel, tloc, cells, link, tcol, pcol, ccol, tcell, count,
         tcol[U(i)] = INF
         tcol[U(k)] = INF
         cx, cy, cz, _ = pad_cell(i, pos)
-        tc, dc = cross_time(i, t, pos, cx, cy, cz, ell, nc, cm, fp)
+        tc, dc = cross_time(i, t, pos, cx, cy, cz, ell, cm, fp)
         tcell[U(i)] = tc
         pad_set(i, cx, cy, cz, dc, pos)
         cx, cy, cz, _ = pad_cell(k, pos)
-        tc, dc = cross_time(k, t, pos, cx, cy, cz, ell, nc, cm, fp)
+        tc, dc = cross_time(k, t, pos, cx, cy, cz, ell, cm, fp)
         tcell[U(k)] = tc
         pad_set(k, cx, cy, cz, dc, pos)
         scan_two(i, k, t, delta, pos, cells, link, tcol, pcol, ccol, count, key,
@@ -1320,7 +1333,7 @@ def predict_all(pos, vel, tloc, cells, link, tcol, pcol, ccol, tcell, count,
     for i in range(N):
         tcol[i] = INF
         cx, cy, cz, _ = pad_cell(i, pos)
-        tc, dc = cross_time(i, t, pos, cx, cy, cz, fp[F_ELL], nc, cm, fp)
+        tc, dc = cross_time(i, t, pos, cx, cy, cz, fp[F_ELL], cm, fp)
         tcell[i] = tc
         pad_set(i, cx, cy, cz, dc, pos)
         key[i] = INF

@@ -295,7 +295,7 @@ class System:
         else:
             self.lastt = np.full(N, -np.inf)
             self.rapid = np.zeros(N, np.int32)
-        self.fp = np.zeros(K.N_FP)
+        self.fp = np.zeros(K.N_FP + 2 * nc)        # scalars, then the cells' edge table
         self.ip = np.zeros(K.N_IP, np.int64)
         self.acc = np.zeros(K.N_ACC)
         self.logbuf = np.zeros((max(int(log_collisions), 1), 4))
@@ -307,6 +307,8 @@ class System:
         fp[K.F_E1], fp[K.F_E2], fp[K.F_VC] = self.law.params
         fp[K.F_GDL] = self.gamma_dot * L
         fp[K.F_MARGIN] = self.cell_margin
+        fp[K.F_NCF] = nc
+        K.edge_table(fp, nc, self.ell, self.cell_margin)
         ip[K.I_N] = N
         ip[K.I_NC] = nc
         jc = min(int(math.floor(f0 * nc)), nc - 1)

@@ -104,9 +104,12 @@ def main(argv):
                               "--collisions", str(a.collisions), "--child", str(tmp)],
                              stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
                              env=env)
+        print("# under valgrind: importing and warming up (~3 min)", file=sys.stderr, flush=True)
         wait_for(tmp / "start", 1800)
         subprocess.run(["callgrind_control", "-i", "on", str(p.pid)], check=True,
                        capture_output=True)
+        print(f"# counting {a.collisions} collisions (~1 min per 10^5)", file=sys.stderr,
+              flush=True)
         wait_for(tmp / "stop", 3600)
         subprocess.run(["callgrind_control", "-i", "off", str(p.pid)], check=True,
                        capture_output=True)

@@ -163,6 +163,19 @@ def test_cells_match_brute_force_reference(gd, e1, e2, strain, cell_size, comovi
     assert n >= 50
 
 
+def _next_collision_is_brute_force(s, gd, e1, e2):
+    """One collision of s (synced, collision log on) is the brute-force earliest one from its
+    state over all pairs and 27 images: the same pair, time and impact speed."""
+    ref = np.zeros((1, 4))
+    t_ref = s.time + reference_run(s.positions(), s.velocities(), s.L, gd, float(s.fp[K.F_F0]),
+                                   e1, e2, 1.0, 1, ref)
+    s.run(n_collisions=1)
+    last = s.collision_log()[-1]
+    assert {int(last[1]), int(last[2])} == {int(ref[0, 1]), int(ref[0, 2])}
+    assert last[0] == pytest.approx(t_ref, rel=1e-11, abs=1e-11)
+    assert last[3] == pytest.approx(ref[0, 3], rel=1e-9)
+
+
 @pytest.mark.parametrize("cell_size", [None, 1.0])
 @pytest.mark.parametrize("gd,e1,e2", [(0.0, 1.0, 1.0), (0.8, 0.8, 0.95)])
 def test_next_collision_equals_brute_force_along_run(gd, e1, e2, cell_size):
@@ -172,16 +185,8 @@ def test_next_collision_equals_brute_force_along_run(gd, e1, e2, cell_size):
     s = System(60, gamma_dot=gd, e1=e1, e2=e2, T_init=1.0, seed=8, log_collisions=400,
                cell_size=cell_size)
     s.run(n_collisions=50)
-    ref = np.zeros((1, 4))
     for _ in range(300):
-        pos0, vel0 = s.positions(), s.velocities()
-        t_ref = s.time + reference_run(pos0, vel0, s.L, gd, float(s.fp[K.F_F0]), e1, e2, 1.0, 1,
-                                       ref)
-        s.run(n_collisions=1)
-        last = s.collision_log()[-1]
-        assert {int(last[1]), int(last[2])} == {int(ref[0, 1]), int(ref[0, 2])}
-        assert last[0] == pytest.approx(t_ref, rel=1e-11, abs=1e-11)
-        assert last[3] == pytest.approx(ref[0, 3], rel=1e-9)
+        _next_collision_is_brute_force(s, gd, e1, e2)
 
 
 def test_cell_size_does_not_change_dynamics():
@@ -721,19 +726,12 @@ def test_comoving_cells_next_collision_equals_brute_force(gd, tilt, cell_size):
                cell_size=cell_size, comoving=True, comoving_tilt=tilt)
     assert s.comoving and s.nc >= K.CM_MIN_NC
     s.run(n_collisions=50)
-    ref = np.zeros((1, 4))
     regrids = 0.0
     for _ in range(300):
-        pos0, vel0 = s.positions(), s.velocities()
+        pos0 = s.positions()
         assert np.all((pos0[:, 0] >= 0.0) & (pos0[:, 0] < s.L))
-        t_ref = s.time + reference_run(pos0, vel0, s.L, gd, float(s.fp[K.F_F0]), e1, e2, 1.0, 1,
-                                       ref)
-        s.run(n_collisions=1)
+        _next_collision_is_brute_force(s, gd, e1, e2)
         regrids += s.acc[K.A_NREGRID]
-        last = s.collision_log()[-1]
-        assert {int(last[1]), int(last[2])} == {int(ref[0, 1]), int(ref[0, 2])}
-        assert last[0] == pytest.approx(t_ref, rel=1e-11, abs=1e-11)
-        assert last[3] == pytest.approx(ref[0, 3], rel=1e-9)
     assert abs(float(s.fp[K.F_S0])) <= tilt + 1e-12
     assert regrids >= 10
     assert s.acc[K.A_NSHIFT] == 0
@@ -823,8 +821,9 @@ def test_run_shear_reports_density_index():
                                               (-0.55, True, 1.0), (0.0, False, 0.5)])
 def test_cell_margin_next_collision_equals_brute_force(gd, comoving, tilt):
     """Cells with the default margin (a particle leaves its cell only 1 d beyond an inner face;
-    0.41 d, the largest allowed, for 9 cells of tilt <= 1): from 300 successive states of a strongly sheared inelastic run (γ̇L/√T ~ 20; lab-frame
-    cells with their column shifts, co-moving cells with regrids at both tilt bounds), the
+    0.41 d, the largest allowed, for 9 cells of tilt <= 1): from 300 successive states of a
+    strongly sheared inelastic run (γ̇L/√T ~ 20; lab-frame cells with their column shifts,
+    co-moving cells with regrids at both tilt bounds), the
     engine's next collision is the brute-force earliest one over all pairs and 27 images, while
     many particles sit outside their cell proper, within the margin."""
     e1, e2 = 0.8, 0.95
@@ -834,18 +833,10 @@ def test_cell_margin_next_collision_equals_brute_force(gd, comoving, tilt):
     assert s.comoving == comoving and s.cell_margin == min(DEFAULT_CELL_MARGIN, bound)
     assert s.cell_margin > (0.4 if tilt == 1.0 else 0.99)      # 9 cells of 3.3 d per side
     s.run(n_collisions=100)
-    ref = np.zeros((1, 4))
     outside = 0
     for _ in range(300):
-        pos0, vel0 = s.positions(), s.velocities()
         outside += int(np.sum(_outside_proper_cell(s)))
-        t_ref = s.time + reference_run(pos0, vel0, s.L, gd, float(s.fp[K.F_F0]), e1, e2, 1.0, 1,
-                                       ref)
-        s.run(n_collisions=1)
-        last = s.collision_log()[-1]
-        assert {int(last[1]), int(last[2])} == {int(ref[0, 1]), int(ref[0, 2])}
-        assert last[0] == pytest.approx(t_ref, rel=1e-11, abs=1e-11)
-        assert last[3] == pytest.approx(ref[0, 3], rel=1e-9)
+        _next_collision_is_brute_force(s, gd, e1, e2)
     assert outside > 300 * 500 * 0.05
     assert s.check_calendar()
 

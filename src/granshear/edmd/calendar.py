@@ -347,10 +347,18 @@ def _slow(e, key, cqi, cqf, ci):
     el = t - cqf[F_ORG]
     nin = cqi[I_NIN]
     if el > 0.0 and el < INF and nin > 0:
-        w = min(max(cqf[F_TARGET] * el / nin, w / 64.0), w * 64.0)
+        w = _rate_width(cqi, cqf, el)
     elif nin == 0 and el > 0.0:
         w = w * 64.0
     _rebuild(key, cqi, cqf, ci, w)
+
+
+@njit(cache=True, inline="always", _nrt=False)
+def _rate_width(cqi, cqf, el):
+    """target * el / n_in (the width for n_in entries through the current set in a time el),
+    within [w/64, 64 w] of the width w so far; el > 0, n_in > 0."""
+    w = cqf[F_W]
+    return min(max(cqf[F_TARGET] * el / cqi[I_NIN], w / 64.0), w * 64.0)
 
 
 # --------------------------------------------------------------------------- public API
@@ -395,12 +403,10 @@ def cq_rate_width(cqi, cqf, t):
     estimate from the keys of a fresh state is 4-5x too wide (measured: 23-27 events per
     bucket instead of 6, each bucket's insertion sort O(n^2)). The order of events does not
     depend on the width (a function of the keys alone)."""
-    w = cqf[F_W]
-    nin = cqi[I_NIN]
     el = t - cqf[F_ORG]
-    if cqi[I_CUR] >= cqi[I_NB] or nin < CAP0 or not (el > 0.0) or not (el < INF):
-        return w
-    return min(max(cqf[F_TARGET] * el / nin, w / 64.0), w * 64.0)
+    if cqi[I_CUR] >= cqi[I_NB] or cqi[I_NIN] < CAP0 or not (el > 0.0) or not (el < INF):
+        return cqf[F_W]
+    return _rate_width(cqi, cqf, el)
 
 
 @njit(cache=True, _nrt=False)

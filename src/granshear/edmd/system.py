@@ -64,10 +64,12 @@ def cell_margin_bound(nc: int, ell: float, comoving: bool, tilt: float) -> float
     the one that can collide (as the interior fast path assumes)."""
     L = nc * ell
     if comoving:
-        m = min(0.5 * (ell - math.sqrt(1.0 + tilt * tilt)), 0.5 * (L / (2.0 * (1.0 + tilt)) - 2.0 * ell) - 1e-9 * L)
+        gap = ell - math.sqrt(1.0 + tilt * tilt)
+        room = L / (2.0 * (1.0 + tilt)) - 2.0 * ell
     else:
-        m = min(0.5 * (ell - 1.0), 0.5 * (0.5 * L - 3.0 * ell) - 1e-9 * L)
-    return max(m, 0.0)
+        gap = ell - 1.0
+        room = 0.5 * L - 3.0 * ell
+    return max(min(0.5 * gap, 0.5 * room - 1e-9 * L), 0.0)
 
 
 def hugepage_arena(arrays):
@@ -220,10 +222,11 @@ class System:
         else:
             margin = float(cell_margin)
             if not (0.0 <= margin <= m_max):
-                raise ValueError(
-                    f"cell_margin must be in [0, {m_max:.6g}] (in d) for {nc} cells of side "
-                    f"{self.ell:.6g} d{' (co-moving, tilt <= %g)' % comoving_tilt if self.comoving else ''}, "
-                    f"got {cell_margin!r}")
+                cells = f"{nc} cells of side {self.ell:.6g} d"
+                if self.comoving:
+                    cells += f" (co-moving, tilt <= {comoving_tilt:g})"
+                raise ValueError(f"cell_margin must be in [0, {m_max:.6g}] (in d) for {cells}, "
+                                 f"got {cell_margin!r}")
         self.cell_margin = margin
         self.seed = seed
         rng = np.random.default_rng(seed)

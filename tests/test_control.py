@@ -186,6 +186,29 @@ def test_edmd_rebuild_keeps_the_state():
     assert r.strain == pytest.approx(strain + 0.02 * (r.time - t), rel=1e-12)
 
 
+def test_edmd_rebuild_keeps_the_cell_options():
+    """A rate change keeps the cells the run asked for (run_ramp(cell_margin=0), comoving=...):
+    the rebuilt System once took the defaults of its size instead."""
+    from granshear.edmd.shear import rebuilt_at_rate
+    kw = dict(phi=PHI, gamma_dot=0.014, e1=E1, e2=E2, T_init=0.25, seed=3)
+    default = rebuilt_at_rate(edmd.System(300, **kw), 0.02)
+    assert default.cell_margin > 0.0 and not default.comoving
+    s = edmd.System(300, cell_margin=0.0, **kw)
+    s.run(n_collisions=500)
+    s.sync()
+    r = rebuilt_at_rate(s, 0.02)
+    assert r.cell_margin == 0.0 and r.build_options == s.build_options
+    # co-moving cells where the default has lab-frame ones (N < 10^4), with the larger tilt
+    s = edmd.System(2000, comoving=True, comoving_tilt=1.0, **kw)
+    assert rebuilt_at_rate(edmd.System(2000, **kw), 0.02).comoving is False
+    r = rebuilt_at_rate(s, 0.02)
+    assert r.comoving and r.build_options["comoving_tilt"] == 1.0
+    assert r.nc == s.nc and r.cell_margin == s.cell_margin
+    r.run(n_collisions=2000)
+    r.sync()
+    assert r.min_distance() > 1.0 - 1e-9 and r.check_calendar()
+
+
 @pytest.mark.parametrize("mod, N", [(dsmc, 400), (edmd, 200)])
 def test_ramp_returns_monotone_legs(mod, N):
     r = mod.run_ramp(E1, E2, 2e-3, gamma_dot_min=0.012, gamma_dot_max=0.0165, n_particles=N,

@@ -610,7 +610,9 @@ def rebuilt_at_rate(sysm: System, gamma_dot: float, cell_size=None) -> System:
     positions and peculiar velocities (the lab velocities re-expressed with the new rate), the
     strain carried on, the collision count, clock and the inelastic-collapse watch kept. The
     event-driven dynamics continues exactly (every prediction is redone with the new rate) at the
-    cost of one cell and calendar build."""
+    cost of one cell and calendar build. The cell and memory options the System was built with
+    (co-moving cells, their tilt, the cell margin, ..., :attr:`System.build_options`) are kept;
+    ``cell_size`` None: the default cells."""
     L = sysm.L
     pos = sysm.positions()
     vel = sysm.velocities()
@@ -619,7 +621,7 @@ def rebuilt_at_rate(sysm: System, gamma_dot: float, cell_size=None) -> System:
     new = System(sysm.N, phi=sysm.phi, gamma_dot=gamma_dot, e1=sysm.law.e1, e2=sysm.law.e2,
                  seed=sysm.seed, cell_size=cell_size,
                  strain=(sysm.strain_periods, float(sysm.fp[K.F_F0])), positions=pos,
-                 velocities=vel)
+                 velocities=vel, **sysm.build_options)
     new.ip[K.I_NCOLL] = sysm.ip[K.I_NCOLL]
     new.t_epoch = sysm.t_epoch
     new.fp[K.F_TEPOCH] = new.t_epoch

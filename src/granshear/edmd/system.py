@@ -172,6 +172,11 @@ class System:
                  relabel: float = 0.0, hugepages: bool = False,
                  interleave: bool | None = None, comoving: bool | None = None,
                  comoving_tilt: float = 0.5, cell_margin: float | None = None):
+        # the cell and memory options as asked for (None = the default for the System's size
+        # and rate): a System rebuilt at another shear rate (shear.rebuilt_at_rate) takes them
+        self.build_options = dict(box=box, relabel=relabel, hugepages=hugepages,
+                                  interleave=interleave, comoving=comoving,
+                                  comoving_tilt=comoving_tilt, cell_margin=cell_margin)
         if not (float(relabel) >= 0.0):
             raise ValueError(f"relabel must be >= 0 (collisions per particle between "
                              f"renumberings; 0 = never), got {relabel!r}")

@@ -638,7 +638,7 @@ def gather_members(c0, offs, o0, no, cells, link, cand, m):
     overflowing cell walks its list.
     """
     for q in range(no):
-        cc = c0 + offs[o0 + q]
+        cc = c0 + offs[U(o0 + q)]
         base = cc * KC
         n = cells[U(base)]
         cand[U(m)] = cells[U(base + 1)]

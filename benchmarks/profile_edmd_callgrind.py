@@ -1,6 +1,7 @@
 """Instructions per EDMD event, by compiled function, counted by valgrind's callgrind.
 
     taskset -c 0 .venv/bin/python benchmarks/profile_edmd_callgrind.py        # ~6 min
+    taskset -c 0 .venv/bin/python benchmarks/profile_edmd_callgrind.py --blocks 40
 
 This VM's perf has no hardware counters, so the instruction counts come from callgrind (exact
 counts, not samples; a different machine gives the same counts for the same machine code). The
@@ -12,10 +13,18 @@ of the event loop's own code and of each function it calls (numba compiles scan_
 regrid, cq_update and the calendar's bucket load as separate functions; the rest is inlined),
 and writes benchmarks/out/profile_edmd_callgrind.json. Needs valgrind (Debian: apt-get install
 valgrind).
+
+--blocks K also counts every machine instruction of the event loop (callgrind --dump-instr) and
+prints its K hottest stretches of straight-line code (consecutive instructions executed equally
+often: a basic block, or a few adjacent ones): offset in the loop's code, executions per event,
+length, instructions per event and their mnemonics (disassembled with objdump from the loop's
+code bytes, which the child writes). Executions per event tell the path: ~0.9 once per
+crossing, ~0.09 once per collision, > 1 a loop over cells or candidates.
 """
 from __future__ import annotations
 
 import argparse
+import ctypes
 import os
 import shutil
 import subprocess
@@ -26,6 +35,7 @@ from pathlib import Path
 
 OUT = Path(__file__).resolve().parent / "out" / "profile_edmd_callgrind.json"
 SRC = Path(__file__).resolve().parent.parent / "src"
+CODE_BYTES = 1 << 17        # the event loop's machine code is ~20 kB; the rest is not executed
 
 
 def child(n, marks):
@@ -45,7 +55,18 @@ def child(n, marks):
         K.A_NCOLL, K.A_NCROSS, K.A_NINVALID, K.A_NREGRID, K.A_NSHIFT)))
     time.sleep(8)                       # ... and off
     for cres in K.run_events_cm.overloads.values():
-        print("LOOP", hex(cres.library.get_pointer_to_function(cres.fndesc.llvm_func_name)))
+        p = cres.library.get_pointer_to_function(cres.fndesc.llvm_func_name)
+        print("LOOP", hex(p))
+        (marks / "code.bin").write_bytes(ctypes.string_at(p, readable_bytes(p, CODE_BYTES)))
+
+
+def readable_bytes(p, n):
+    """min(n, bytes from address p to the end of its mapping in /proc/self/maps)."""
+    for line in Path("/proc/self/maps").read_text().splitlines():
+        lo, hi = (int(x, 16) for x in line.split()[0].split("-"))
+        if lo <= p < hi:
+            return min(n, hi - p)
+    raise RuntimeError(f"address {p:#x} is not mapped")
 
 
 def wait_for(path, timeout):
@@ -83,23 +104,85 @@ def parse(out_file):
     return self_ir, calls, names
 
 
+def instr_counts(out_file, fn_suffix):
+    """{address: Ir} of the function whose name ends with fn_suffix (--dump-instr=yes,
+    --dump-line=no: a position is an address, absolute 0x..., relative +n / -n, or *)."""
+    counts, here, addr, skip = {}, False, 0, False
+    for s in Path(out_file).read_text().splitlines():
+        if s.startswith("fn="):
+            here = s.split()[-1].endswith(fn_suffix)
+            continue
+        if s.startswith("calls="):
+            skip = True             # the next line is the call's inclusive cost
+            continue
+        if not s or s[0] not in "0123456789+-*":
+            continue
+        p = s.split()
+        tok = p[0]
+        if tok.startswith("0x"):
+            addr = int(tok, 16)
+        elif tok[0] in "+-":
+            addr += int(tok, 0)
+        if skip:
+            skip = False
+            continue
+        if here and len(p) > 1:
+            counts[addr] = counts.get(addr, 0) + int(p[1])
+    return counts
+
+
+def hot_blocks(code_file, base, counts, events, k):
+    """The k stretches of consecutive instructions with equal counts that cost the most."""
+    dis = subprocess.run(["objdump", "-D", "-b", "binary", "-m", "i386:x86-64", str(code_file)],
+                         check=True, capture_output=True, text=True).stdout
+    end = max(counts) - base
+    runs = []
+    for line in dis.splitlines():
+        head, _, rest = line.partition(":")
+        try:
+            off = int(head.strip(), 16)
+        except ValueError:
+            continue
+        if off > end:
+            break
+        fields = rest.split("\t")
+        if len(fields) < 3:
+            continue
+        mnem = fields[2].split()[0] if fields[2].split() else ""
+        c = counts.get(base + off, 0) / events
+        if runs and abs(runs[-1]["per_event"] - c) < 1e-12:
+            runs[-1]["mnemonics"].append(mnem)
+        else:
+            runs.append(dict(offset=off, per_event=c, mnemonics=[mnem]))
+    for r in runs:
+        r["n"] = len(r["mnemonics"])
+        r["ir_per_event"] = r["per_event"] * r["n"]
+    runs = [r for r in runs if r["per_event"] > 0]
+    return sorted(runs, key=lambda r: -r["ir_per_event"])[:k]
+
+
 def main(argv):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--collisions", type=int, default=100_000)
+    ap.add_argument("--blocks", type=int, default=0, metavar="K",
+                    help="also print the event loop's K hottest stretches of machine code")
     ap.add_argument("--child", help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
     if a.child:
         return child(a.collisions, Path(a.child))
     if a.collisions < 1000:
         ap.error("--collisions must be >= 1000")
-    for tool in ("valgrind", "callgrind_control"):
+    if a.blocks < 0:
+        ap.error("--blocks must be >= 0")
+    for tool in ("valgrind", "callgrind_control") + (("objdump",) if a.blocks else ()):
         if shutil.which(tool) is None:
             raise SystemExit(f"{tool} not found (Debian: apt-get install valgrind)")
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         out_file = tmp / "callgrind.out"
         env = dict(os.environ, NUMBA_NUM_THREADS="1")
-        p = subprocess.Popen(["valgrind", "--tool=callgrind", "--instr-atstart=no",
+        instr = ["--dump-instr=yes", "--dump-line=no"] if a.blocks else []
+        p = subprocess.Popen(["valgrind", "--tool=callgrind", "--instr-atstart=no", *instr,
                               f"--callgrind-out-file={out_file}", sys.executable, __file__,
                               "--collisions", str(a.collisions), "--child", str(tmp)],
                              stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
@@ -116,8 +199,12 @@ def main(argv):
         stdout, _ = p.communicate(timeout=600)
         ncoll, ncross, nstale, nregrid, nshift = map(float, (tmp / "stop").read_text().split())
         self_ir, calls, names = parse(out_file)
-    loop_addr = next(line.split()[1] for line in stdout.splitlines() if line.startswith("LOOP"))
-    events = ncoll + ncross + nstale + nregrid + nshift
+        loop_addr = next(line.split()[1] for line in stdout.splitlines()
+                         if line.startswith("LOOP"))
+        events = ncoll + ncross + nstale + nregrid + nshift
+        blocks = (hot_blocks(tmp / "code.bin", int(loop_addr, 16),
+                             instr_counts(out_file, loop_addr[2:]), events, a.blocks)
+                  if a.blocks else [])
     total = sum(self_ir.values())
     loop = next((f for f, nm in names.items() if nm.endswith(loop_addr[2:])), None)
     if loop is None:
@@ -145,12 +232,20 @@ def main(argv):
               f"{r['ir_per_event']:9.0f}")
     print("(callees are named by their call counts: one scan_two per collision, one scan_all "
           "per stale rescan, one regrid per regrid, a bucket load per ~6 events)")
+    if blocks:
+        print(f"\nThe event loop's {len(blocks)} hottest stretches of straight-line code "
+              f"(executions per event: {ncross / events:.3f} = once per crossing, "
+              f"{ncoll / events:.3f} = once per collision)")
+        print(f"{'offset':>7s} {'per event':>9s} {'instr':>5s} {'Ir/event':>8s}  mnemonics")
+        for b in blocks:
+            print(f"{b['offset']:7x} {b['per_event']:9.3f} {b['n']:5d} {b['ir_per_event']:8.1f}  "
+                  + " ".join(b["mnemonics"])[:90])
     sys.path.insert(0, str(SRC))
     from granshear.io import provenance, write_json
     write_json(OUT, dict(provenance(dict(n_particles=10976, state="lower_0.0142",
                                          collisions=a.collisions)),
                          events=events, collisions=ncoll, crossings=ncross, stale=nstale,
-                         regrids=nregrid, rows=rows))
+                         regrids=nregrid, rows=rows, blocks=blocks))
     print(f"wrote {OUT}")
 
 

@@ -466,6 +466,37 @@ def test_kinetic_stress_integral_matches_free_flight():
     assert s.acc[K.A_KXY] == pytest.approx(quad, rel=1e-6)
 
 
+@pytest.mark.parametrize("cell_size,comoving", [(None, False), (1.0, True)])
+@pytest.mark.parametrize("gd,e1,e2,strain", [(0.6, 0.8, 0.95, 0.37), (1.5, 0.9, 0.9, 0.0)])
+def test_kinetic_integrals_match_brute_force_flights(gd, e1, e2, strain, cell_size, comoving):
+    """All six kinetic-stress integrals m int V_a V_b dt over a run of collisions, cell
+    crossings and Lees–Edwards re-imaging (the engine takes each flight's integral where it
+    ends) equal the free flights of the brute-force reference between its successive
+    collisions, each integrated from its start (V_x(s) = V_x0 - gd v_y s)."""
+    N, M = 60, 40
+    s = System(N, gamma_dot=gd, e1=e1, e2=e2, T_init=1.0, seed=3, log_collisions=M,
+               strain=strain, cell_size=cell_size, comoving=comoving)
+    pos, vel, f = s.positions(), s.vel.copy(), float(s.fp[K.F_F0])
+    s.read_acc()
+    s.run(n_collisions=M)
+    L, yc = s.L, K.FRAME * s.L
+    ref, want = np.zeros((M, 4)), np.zeros(6)
+    for c in range(M):
+        y, vx, vy, vz = pos[:, 1].copy(), vel[:, 0].copy(), vel[:, 1].copy(), vel[:, 2].copy()
+        D = reference_run(pos, vel, L, gd, f, e1, e2, 1.0, 1, ref[c:c + 1])
+        ref[c, 0] += ref[c - 1, 0] if c else 0.0
+        f = (f + gd * D) % 1.0
+        V0 = vx - gd * (y - yc)
+        A = V0 * D - 0.5 * gd * vy * D ** 2
+        want += [np.sum(V0 ** 2 * D - gd * V0 * vy * D ** 2 + gd ** 2 * vy ** 2 * D ** 3 / 3),
+                 np.sum(vy ** 2) * D, np.sum(vz ** 2) * D, np.sum(vy * A), np.sum(vz * A),
+                 np.sum(vy * vz) * D]
+    assert _matching_prefix(s.collision_log(), ref) == M      # the same run
+    got = s.read_acc()[[K.A_KXX, K.A_KYY, K.A_KZZ, K.A_KXY, K.A_KXZ, K.A_KYZ]]
+    scale = want[:3].sum()
+    np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-12 * scale)
+
+
 # ----------------------------------------------------------------------------- collapse, input, repro
 def test_inelastic_collapse_raises_not_hangs():
     """Three collinear spheres with e < 7 - 4 sqrt(3): infinitely many collisions in finite time."""

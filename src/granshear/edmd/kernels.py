@@ -766,29 +766,43 @@ def scan_two(i, k, t, delta, pos, cells, link, tcol, pcol, ccol, count, key, cqi
 
 # --------------------------------------------------------------------------- streaming
 @njit(cache=True, inline="always", _nrt=False)
-def stream(i, t, pos, vel, tloc, gd, yc, acc):
-    """Move particle i to time t; add its exact kinetic-stress integrals m int V_a V_b dt to acc.
-
-    Peculiar velocity V = v - gd (y - yc) e_x: the lab frame is the one in which the mid-plane
-    yc = L/2 is at rest (FRAME)."""
+def move(i, t, pos):
+    """Move particle i to time t along its free flight (positions only; the flight's kinetic
+    integrals are taken where it ends, flight_integrals)."""
     dt = t - pos[U(i), 6]
     if dt == 0.0:
         return
-    vx = pos[U(i), 3]
+    pos[U(i), 0] += pos[U(i), 3] * dt
+    pos[U(i), 1] += pos[U(i), 4] * dt
+    pos[U(i), 2] += pos[U(i), 5] * dt
+    pos[U(i), 6] = t
+
+
+@njit(cache=True, inline="always", _nrt=False)
+def flight_integrals(i, t, pos, lastt, gd, yc, acc):
+    """Add particle i's exact kinetic-stress integrals m int V_a V_b dt over its free flight so
+    far to acc: from its last collision or the epoch's start (the sync before took the flight
+    up to there), max(lastt[i], 0), to t, where i is (pos[i, 6] == t). Called where a flight
+    ends (a collision that changes its velocity, a sync), not at every cell crossing: the
+    velocity is constant along the flight, and the peculiar V_x = v_x - gd (y - yc) is
+    continuous through the Lees–Edwards re-imaging at y = 0, L (v_x and y jump together), so
+    the integral follows from the state at t, V_x(t - u) = V_x(t) + gd v_y u.
+
+    Peculiar velocity V = v - gd (y - yc) e_x: the lab frame is the one in which the mid-plane
+    yc = L/2 is at rest (FRAME)."""
+    D = t - max(lastt[U(i)], 0.0)
+    if D <= 0.0:
+        return
     vy = pos[U(i), 4]
     vz = pos[U(i), 5]
-    Vx0 = vx - gd * (pos[U(i), 1] - yc)   # peculiar V_x at the start; V_x(s) = Vx0 - gd vy s
-    dt2 = dt * dt
-    acc[A_KXX] += Vx0 * Vx0 * dt - gd * Vx0 * vy * dt2 + gd * gd * vy * vy * dt2 * dt / 3.0
-    acc[A_KXY] += vy * (Vx0 * dt - 0.5 * gd * vy * dt2)
-    acc[A_KXZ] += vz * (Vx0 * dt - 0.5 * gd * vy * dt2)
-    acc[A_KYY] += vy * vy * dt
-    acc[A_KZZ] += vz * vz * dt
-    acc[A_KYZ] += vy * vz * dt
-    pos[U(i), 0] += vx * dt
-    pos[U(i), 1] += vy * dt
-    pos[U(i), 2] += vz * dt
-    pos[U(i), 6] = t
+    Vx = pos[U(i), 3] - gd * (pos[U(i), 1] - yc)   # peculiar V_x at t
+    D2 = D * D
+    acc[A_KXX] += Vx * Vx * D + gd * Vx * vy * D2 + gd * gd * vy * vy * D2 * D / 3.0
+    acc[A_KXY] += vy * (Vx * D + 0.5 * gd * vy * D2)
+    acc[A_KXZ] += vz * (Vx * D + 0.5 * gd * vy * D2)
+    acc[A_KYY] += vy * vy * D
+    acc[A_KZZ] += vz * vz * D
+    acc[A_KYZ] += vy * vz * D
 
 
 @njit(cache=True, inline="always", _nrt=False)
@@ -858,7 +872,7 @@ def regrid(t, pos, cells, link, tcol, pcol, ccol, tcell, count, key, cqi, cqf, c
     gd = fp[F_GD]
     ell = fp[F_ELL]
     for i in range(N):
-        stream(i, t, pos, pos, pos, gd, FRAME * L, acc)
+        move(i, t, pos)
     fp[F_S0] -= 2.0 * fp[F_SMAX] if gd > 0.0 else -2.0 * fp[F_SMAX]
     cm_cells(pos, cells, link, fp, ip, t, True)
     for i in range(N):
@@ -1001,7 +1015,7 @@ def events(pos, vel, tloc, cells, link, tcol, pcol, ccol, tcell, count,
             # ---------------- cell crossing (and Lees–Edwards re-imaging at the y edges)
             i = e
             acc[A_NCROSS] += 1.0
-            stream(i, t, pos, vel, tloc, gd, yc, acc)
+            move(i, t, pos)
             cx, cy, cz, d = pad_cell(i, pos)
             c_old = cx + nc * (cy + nc * cz)
             ax = d >> 1                      # axis of the move, and its sign
@@ -1111,8 +1125,8 @@ def events(pos, vel, tloc, cells, link, tcol, pcol, ccol, tcell, count,
             key[U(i)] = min(tcol[U(i)], tcell[U(i)])
             cq_update(i, key, cqi, cqf, ci)
             continue
-        stream(i, t, pos, vel, tloc, gd, yc, acc)
-        stream(k, t, pos, vel, tloc, gd, yc, acc)
+        move(i, t, pos)
+        move(k, t, pos)
         le_image(i, k, delta, pos, vel, L, gdL, img)
         rx = img[0]
         ry = img[1]
@@ -1128,6 +1142,9 @@ def events(pos, vel, tloc, cells, link, tcol, pcol, ccol, tcell, count,
         nz_ = rz / r
         vn = img[3] * nx_ + img[4] * ny_ + img[5] * nz_   # (v_i - v_k) . k_hat, < 0 approaching
         if vn < 0.0:
+            # both flights end here (a grazing pair's, vn >= 0, go on)
+            flight_integrals(i, t, pos, lastt, gd, yc, acc)
+            flight_integrals(k, t, pos, lastt, gd, yc, acc)
             imp = -vn
             ee = e_step(imp, e1, e2, vc)
             J = -0.5 * (1.0 + ee) * vn
@@ -1354,10 +1371,12 @@ def predict_all(pos, vel, tloc, cells, link, tcol, pcol, ccol, tcell, count,
 
 
 @njit(cache=True, _nrt=False)
-def sync_all(pos, vel, tloc, gd, L, acc, t):
-    """Stream every particle to time t."""
+def sync_all(pos, lastt, gd, L, acc, t):
+    """Move every particle to time t and add its flight's kinetic integrals up to t (the next
+    epoch's flights start at its time 0, see flight_integrals)."""
     for i in range(pos.shape[0]):
-        stream(i, t, pos, vel, tloc, gd, FRAME * L, acc)
+        move(i, t, pos)
+        flight_integrals(i, t, pos, lastt, gd, FRAME * L, acc)
 
 
 @njit(cache=True, _nrt=False)

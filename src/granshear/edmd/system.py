@@ -405,7 +405,7 @@ class System:
         if t is None:
             t = float(self.fp[K.F_TNOW])
             t = max(t, float(self.tloc.max()))
-        K.sync_all(self.R, self.R, self.R, self.gamma_dot, self.L, self.acc, t)
+        K.sync_all(self.R, self.lastt, self.gamma_dot, self.L, self.acc, t)
         w = float(CQ.cq_rate_width(self.cqi, self.cqf, t))   # before the rebase: same clock
         K.rebase(self.R, self.tcol, self.tcell, self.key, self.lastt, t)
         if self.relabel_every > 0.0 and self.n_collisions >= self._next_relabel:

@@ -4,10 +4,12 @@ rate, log ramp), seed by seed.
 
     taskset -c 1 nice .venv/bin/python benchmarks/ramp_margin_ab.py               # ~16 min
     taskset -c 1 nice .venv/bin/python benchmarks/ramp_margin_ab.py --seeds 3 --rate 3e-6
+    taskset -c 1 nice .venv/bin/python benchmarks/ramp_margin_ab.py --first-seed 14   # 14 more
 
 The two variants' trajectories differ at round-off (then chaos), so their jump shear rates must
 agree within the seed scatter: prints both means +- standard errors per leg and
-z = (margin - none) / combined error; writes benchmarks/out/ramp_margin_ab.json.
+z = (margin - none) / combined error; writes benchmarks/out/ramp_margin_ab.json
+(ramp_margin_ab_from<first>.json with --first-seed).
 """
 from __future__ import annotations
 
@@ -33,15 +35,18 @@ OUT = Path(__file__).resolve().parent / "out" / "ramp_margin_ab.json"
 def main(argv):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rate", type=float, default=1e-6, help="d ln gamma_dot*/dt* (default 1e-6)")
-    ap.add_argument("--seeds", type=int, default=14, help="seeds 0..n-1 (default 14)")
+    ap.add_argument("--seeds", type=int, default=14, help="number of seeds (default 14)")
+    ap.add_argument("--first-seed", type=int, default=0, help="seeds first..first+n-1")
     a = ap.parse_args(argv)
     if not (0.0 < a.rate <= 1e-4):
         ap.error(f"--rate must be in (0, 1e-4], got {a.rate}")
     if a.seeds < 2:
         ap.error(f"--seeds must be >= 2, got {a.seeds}")
+    if a.first_seed < 0:
+        ap.error(f"--first-seed must be >= 0, got {a.first_seed}")
     lo, hi = B.span(a.rate)
     runs = []
-    for seed in range(a.seeds):
+    for seed in range(a.first_seed, a.first_seed + a.seeds):
         for margin in (0.0, None):
             c0 = time.process_time()
             kw = {} if margin is None else dict(cell_margin=margin)
@@ -65,9 +70,10 @@ def main(argv):
         print(f"{leg:>4s}: no margin {mean[0.0]:.6f} +- {se[0.0]:.6f}, default margin "
               f"{mean['default']:.6f} +- {se['default']:.6f}, "
               f"relative {mean['default'] / mean[0.0] - 1:+.2%}, z = {z:+.2f}")
-    write_json(OUT, dict(provenance(dict(rate=a.rate, seeds=a.seeds, n_particles=1000)),
-                         rows=rows, runs=runs))
-    print(f"wrote {OUT}")
+    out = OUT if a.first_seed == 0 else OUT.with_name(f"ramp_margin_ab_from{a.first_seed}.json")
+    write_json(out, dict(provenance(dict(rate=a.rate, seeds=a.seeds, first_seed=a.first_seed,
+                                         n_particles=1000)), rows=rows, runs=runs))
+    print(f"wrote {out}")
 
 
 if __name__ == "__main__":

@@ -78,9 +78,13 @@ def wait_for(path, timeout):
 
 
 def parse(out_file):
-    """Self cost (Ir) per function, and (calls, inclusive Ir) of each callee of each function."""
-    self_ir, calls, names = {}, {}, {}
-    fn, pending = None, None
+    """Self cost (Ir) per function, (calls, inclusive Ir) of each callee of each function, the
+    functions' names, and each function's self cost per position (with --dump-instr=yes
+    --dump-line=no a position is an instruction address: absolute 0x..., relative +n / -n, or
+    * for the same; functions are keyed by their compressed id, so a function named once and
+    referred to by its id later is one function)."""
+    self_ir, calls, names, at = {}, {}, {}, {}
+    fn, pending, pos = None, None, 0
     lines = Path(out_file).read_text().splitlines()
     for i, s in enumerate(lines):
         if s.startswith("fn="):
@@ -97,38 +101,18 @@ def parse(out_file):
             v[0] += n
             v[1] += cost
             pending = i + 2
-        elif s and s[0] in "0123456789+-*" and i != pending:
+        elif s and s[0] in "0123456789+-*":
             p = s.split()
-            if len(p) > 1:
+            tok = p[0]
+            if tok[0] in "+-":
+                pos += int(tok, 0)
+            elif tok != "*":
+                pos = int(tok, 0)
+            if i != pending and len(p) > 1:   # not a call's inclusive cost
                 self_ir[fn] = self_ir.get(fn, 0) + int(p[1])
-    return self_ir, calls, names
-
-
-def instr_counts(out_file, fn_suffix):
-    """{address: Ir} of the function whose name ends with fn_suffix (--dump-instr=yes,
-    --dump-line=no: a position is an address, absolute 0x..., relative +n / -n, or *)."""
-    counts, here, addr, skip = {}, False, 0, False
-    for s in Path(out_file).read_text().splitlines():
-        if s.startswith("fn="):
-            here = s.split()[-1].endswith(fn_suffix)
-            continue
-        if s.startswith("calls="):
-            skip = True             # the next line is the call's inclusive cost
-            continue
-        if not s or s[0] not in "0123456789+-*":
-            continue
-        p = s.split()
-        tok = p[0]
-        if tok.startswith("0x"):
-            addr = int(tok, 16)
-        elif tok[0] in "+-":
-            addr += int(tok, 0)
-        if skip:
-            skip = False
-            continue
-        if here and len(p) > 1:
-            counts[addr] = counts.get(addr, 0) + int(p[1])
-    return counts
+                f_at = at.setdefault(fn, {})
+                f_at[pos] = f_at.get(pos, 0) + int(p[1])
+    return self_ir, calls, names, at
 
 
 def hot_blocks(code_file, base, counts, events, k):
@@ -198,17 +182,16 @@ def main(argv):
                        capture_output=True)
         stdout, _ = p.communicate(timeout=600)
         ncoll, ncross, nstale, nregrid, nshift = map(float, (tmp / "stop").read_text().split())
-        self_ir, calls, names = parse(out_file)
+        self_ir, calls, names, at = parse(out_file)
         loop_addr = next(line.split()[1] for line in stdout.splitlines()
                          if line.startswith("LOOP"))
         events = ncoll + ncross + nstale + nregrid + nshift
-        blocks = (hot_blocks(tmp / "code.bin", int(loop_addr, 16),
-                             instr_counts(out_file, loop_addr[2:]), events, a.blocks)
-                  if a.blocks else [])
+        loop = next((f for f, nm in names.items() if nm.endswith(loop_addr[2:])), None)
+        if loop is None:
+            loop = max(self_ir, key=self_ir.get)
+        blocks = (hot_blocks(tmp / "code.bin", int(loop_addr, 16), at.get(loop, {}), events,
+                             a.blocks) if a.blocks else [])
     total = sum(self_ir.values())
-    loop = next((f for f, nm in names.items() if nm.endswith(loop_addr[2:])), None)
-    if loop is None:
-        loop = max(self_ir, key=self_ir.get)
     rows = [dict(what="everything counted", calls=None, ir_per_call=None,
                  ir_per_event=total / events),
             dict(what="event loop, own code (crossings, collision updates, calendar inline)",

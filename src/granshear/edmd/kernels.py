@@ -782,7 +782,7 @@ def move(i, t, pos):
 def flight_integrals(i, t, pos, lastt, gd, yc, acc):
     """Add particle i's exact kinetic-stress integrals m int V_a V_b dt over its free flight so
     far to acc: from its last collision or the epoch's start (the sync before took the flight
-    up to there), max(lastt[i], 0), to t, where i is (pos[i, 6] == t). Called where a flight
+    up to there), max(lastt[i], 0), to t; i must be at t (pos[i, 6] == t). Called where a flight
     ends (a collision that changes its velocity, a sync), not at every cell crossing: the
     velocity is constant along the flight, and the peculiar V_x = v_x - gd (y - yc) is
     continuous through the Lees–Edwards re-imaging at y = 0, L (v_x and y jump together), so

@@ -11,7 +11,8 @@ A variant is a source tree (its ``granshear`` is imported from there; NUMBA_CACH
 numba keys the cache by source path) with optional ``@key=value`` settings: ``cell`` (cell side in
 d), ``N``, ``bpe`` and ``target`` (calendar buckets per entry, events per bucket), ``relabel``
 (System's collisions per particle between renumberings in cell order, 0 = off), ``hugepages``
-(0/1: System's huge-page arena), ``interleave`` (0/1), ``comoving`` (0/1: cells that move
+(0/1: System's huge-page arena), ``interleave`` (0/1), ``prefetch`` (0/1: the event loop's
+cache hints), ``comoving`` (0/1: cells that move
 with the flow), ``tilt`` (their largest tilt, 0.5 or 1), ``margin`` (System's cell_margin, in
 d) and ``state``:
 ``bench`` (default: sheared (0.8, 0.99) at Grad's T = 1), ``e0.8``, ``e0.9`` (constant e, Bagnold
@@ -32,7 +33,8 @@ from pathlib import Path
 
 OUT = Path(__file__).resolve().parent / "out" / "ab_edmd.json"
 KEYS = {"cell": float, "N": int, "bpe": float, "target": float, "relabel": float, "state": str,
-        "hugepages": int, "interleave": int, "comoving": int, "tilt": float, "margin": float}
+        "hugepages": int, "interleave": int, "comoving": int, "tilt": float, "margin": float,
+        "prefetch": int}
 #: (e1, e2, gamma_dot or None = Grad's at T, T or "lower" = Grad's lower-branch T at gamma_dot)
 STATES = {"bench": (0.8, 0.99, None, 1.0), "e0.8": (0.8, 0.8, None, 1.0),
           "e0.9": (0.9, 0.9, None, 1.0), "lower": (0.8, 0.99, 0.0142, "lower"),
@@ -72,7 +74,7 @@ def load(src, kw):
     if gd is None:
         gd = float(theory.steady_state(e1, e2, T).gamma_dot)
     extra_sys = {"relabel": kw["relabel"]} if "relabel" in kw else {}
-    for k in ("hugepages", "interleave", "comoving"):
+    for k in ("hugepages", "interleave", "comoving", "prefetch"):
         if k in kw:
             extra_sys[k] = bool(kw[k])
     if "tilt" in kw:

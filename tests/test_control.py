@@ -193,11 +193,11 @@ def test_edmd_rebuild_keeps_the_cell_options():
     kw = dict(phi=PHI, gamma_dot=0.014, e1=E1, e2=E2, T_init=0.25, seed=3)
     default = rebuilt_at_rate(edmd.System(300, **kw), 0.02)
     assert default.cell_margin > 0.0 and not default.comoving
-    s = edmd.System(300, cell_margin=0.0, **kw)
+    s = edmd.System(300, cell_margin=0.0, prefetch=True, **kw)
     s.run(n_collisions=500)
     s.sync()
     r = rebuilt_at_rate(s, 0.02)
-    assert r.cell_margin == 0.0 and r.build_options == s.build_options
+    assert r.cell_margin == 0.0 and r.build_options == s.build_options and r.prefetch
     # co-moving cells where the default has lab-frame ones (N < 10^4), with the larger tilt
     s = edmd.System(2000, comoving=True, comoving_tilt=1.0, **kw)
     assert rebuilt_at_rate(edmd.System(2000, **kw), 0.02).comoving is False

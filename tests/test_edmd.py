@@ -745,6 +745,38 @@ def test_interleaved_scalars_give_the_same_trajectory():
     np.testing.assert_array_equal(c.positions(), d.positions())
 
 
+def test_prefetch_hints_leave_the_trajectory_unchanged():
+    """System(prefetch=True) (the default from PREFETCH_MIN_N on) only adds cache hints for the
+    next events: the same run bit for bit, lab-frame and co-moving cells; the hints compile to
+    x86 prefetch instructions."""
+    from numba import njit
+    from granshear.edmd import kernels as K
+    from granshear.edmd.system import PREFETCH_MIN_N
+    kw = dict(gamma_dot=0.05, e1=0.8, e2=0.99, T_init=1.0, seed=1)
+    for N, extra in ((1500, {}), (2000, dict(comoving=True))):
+        a = System(N, prefetch=False, **kw, **extra)
+        b = System(N, prefetch=True, **kw, **extra)
+        assert b.prefetch and not a.prefetch and b.ip[K.I_PF] == 1
+        for s in (a, b):
+            s.run(n_collisions=15 * N)
+        np.testing.assert_array_equal(a.R, b.R)
+        np.testing.assert_array_equal(a.cells, b.cells)
+        np.testing.assert_array_equal(a.count, b.count)
+        np.testing.assert_array_equal(a.key, b.key)
+        assert b.check_calendar()
+    assert System(PREFETCH_MIN_N, seed=1).prefetch and not System(1000, seed=1).prefetch
+
+    @njit
+    def hinted(x, m, i):
+        K.prefetch(x, i)
+        K.prefetch2(m, 1, i)
+        return x[i] + m[1, i]
+
+    x, m = np.arange(10.0), np.arange(30, dtype=np.int32).reshape(3, 10)
+    assert hinted(x, m, 7) == 7.0 + 17
+    assert hinted.inspect_asm(hinted.signatures[0]).count("prefetcht0") == 2
+
+
 # ----------------------------------------------------------------------------- co-moving cells
 @pytest.mark.parametrize("gd,tilt,cell_size", [(0.8, 1.0, 1.0), (0.8, 0.5, 1.6), (-0.7, 1.0, 1.6)])
 def test_comoving_cells_next_collision_equals_brute_force(gd, tilt, cell_size):

@@ -48,11 +48,15 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from llvmlite import ir
+from numba import njit, types
+from numba.core import cgutils
+from numba.extending import intrinsic
 
 from granshear.restitution import e_step
 
-from .calendar import F_W as CQ_W, I_TOP as CQ_TOP, cq_build, cq_update, cq_update_inline
+from .calendar import CS as CQ_CS, F_W as CQ_W, I_NT as CQ_NT, I_TOP as CQ_TOP, LOC as CQ_LOC, \
+    cq_build, cq_update, cq_update_inline
 
 # fp indices
 F_L, F_ELL, F_GD, F_F0, F_E1, F_E2, F_VC, F_GDL, F_TNOW, F_TEPOCH, F_S0, F_SMAX, F_MARGIN, \
@@ -63,8 +67,8 @@ N_FP = 14
 # the same along every axis (edge_table): fp has N_FP + 2 nc entries
 F_EDGE = N_FP
 # ip indices
-I_N, I_NC, I_J, I_SNEXT, I_NCOLL, I_NLOG, I_LOGCAP, I_BAD, I_TAG, I_CM = range(10)
-N_IP = 10
+I_N, I_NC, I_J, I_SNEXT, I_NCOLL, I_NLOG, I_LOGCAP, I_BAD, I_TAG, I_CM, I_PF = range(11)
+N_IP = 11
 # acc indices: kinetic integrals sum m int V_a V_b dt; collisional virial sum m dv1_a r12_b
 A_KXX, A_KYY, A_KZZ, A_KXY, A_CXX, A_CYY, A_CZZ, A_CXY, A_ELOST, A_NCOLL, A_NABOVE, \
     A_NCROSS, A_NSHIFT, A_NINVALID, A_KYZ, A_KXZ, A_NREGRID = range(17)
@@ -96,6 +100,45 @@ U = np.uint64          # index cast: unsigned indices skip numba's negative-inde
 # passes arrays pays NRT reference counting (two atomic operations per array argument, measured
 # ~11 ns per array per call: 185 ns for a 16-array call vs 1.2 ns without). That was 4/5 of the
 # event cost. Only the top-level kernels (run_events, predict_all, ...) allocate and keep the NRT.
+
+# --------------------------------------------------------------------------- cache hints
+def _prefetch_codegen(context, builder, sig, args):
+    """Code of prefetch(arr, i[, j]): llvm.prefetch (read, keep in all levels: x86 prefetcht0)
+    of the address of arr[i] (1-d; of row i's start for a 2-d arr) or arr[i, j]. A hint only:
+    no load, no fault, nothing changes but the caches."""
+    aryty = sig.args[0]
+    ary = context.make_array(aryty)(context, builder, args[0])
+    strides = cgutils.unpack_tuple(builder, ary.strides, aryty.ndim)
+    off = None
+    for q in range(len(args) - 1):
+        idx = context.cast(builder, args[1 + q], sig.args[1 + q], types.intp)
+        term = builder.mul(idx, strides[q])
+        off = term if off is None else builder.add(off, term)
+    base = builder.ptrtoint(ary.data, cgutils.intp_t)
+    addr = builder.inttoptr(builder.add(base, off), cgutils.voidptr_t)
+    i32 = ir.IntType(32)
+    fnty = ir.FunctionType(ir.VoidType(), [cgutils.voidptr_t, i32, i32, i32])
+    fn = cgutils.get_or_insert_function(builder.module, fnty, "llvm.prefetch.p0")
+    builder.call(fn, [addr, ir.Constant(i32, 0), ir.Constant(i32, 3), ir.Constant(i32, 1)])
+    return context.get_dummy_value()
+
+
+@intrinsic
+def prefetch(typingctx, arr, i):
+    """A hint that arr[i] (1-d arr; row i of a 2-d one) is read soon: see _prefetch_codegen."""
+    if isinstance(arr, types.Array) and arr.ndim in (1, 2) and isinstance(i, types.Integer):
+        return types.void(arr, i), _prefetch_codegen
+    return None
+
+
+@intrinsic
+def prefetch2(typingctx, arr, i, j):
+    """prefetch for element (i, j) of a 2-d array."""
+    if (isinstance(arr, types.Array) and arr.ndim == 2 and isinstance(i, types.Integer)
+            and isinstance(j, types.Integer)):
+        return types.void(arr, i, j), _prefetch_codegen
+    return None
+
 
 # --------------------------------------------------------------------------- pair prediction
 @njit(cache=True, inline="always", _nrt=False)
@@ -917,6 +960,42 @@ def regrid(t, pos, cells, link, tcol, pcol, ccol, tcell, count, key, cqi, cqf, c
 
 
 # --------------------------------------------------------------------------- event loop
+@njit(cache=True, inline="always", _nrt=False)
+def prefetch_ahead(N, nc, pos, cells, tcol, tcell, key, ci, cqi, offs):
+    """Cache hints for the next events (System(prefetch=True), for states beyond the L2).
+
+    The calendar's current set is sorted (calendar: the top is ci[CS, nt - 1]), so the next
+    events are known before the current one is processed, unless it changes them (rare: only
+    the particle itself and its new partners move). For the event after next, its state row and
+    its times and key; for the next event, if it is an interior cell crossing, the record of the
+    cell it enters and the 9 records of the new face it will scan (decoded from its row, which
+    the hint of the previous event brought in), and its calendar place. The loads the event
+    itself then makes find their lines on the way or there."""
+    nt = cqi[CQ_NT]
+    if nt < 3:
+        return
+    e = ci[CQ_CS, U(nt - 3)]
+    if e < N:
+        prefetch(pos, e)
+        prefetch(tcol, e)
+        prefetch(tcell, e)
+        prefetch(key, e)
+    e = ci[CQ_CS, U(nt - 2)]
+    if (e < N) and (tcell[U(e)] <= tcol[U(e)]):
+        cx, cy, cz, d = pad_cell(e, pos)
+        ax = d >> 1
+        sg = 1 - 2 * (d & 1)
+        cx += sg * (ax == 0)
+        cy += sg * (ax == 1)
+        cz += sg * (ax == 2)
+        if interior(cx, cy, cz, nc) & (d >= 0):
+            cn = cx + nc * (cy + nc * cz)
+            prefetch(cells, cn * KC)
+            prefetch2(ci, CQ_LOC, e)
+            for q in range(9):
+                prefetch(cells, (cn + offs[U(OFF_FACE + 9 * d + q)]) * KC)
+
+
 @njit(cache=True, _nrt=False, error_model="numpy")
 def run_events(pos, vel, tloc, cells, link, tcol, pcol, ccol, tcell, count,
                key, cqi, cqf, ci, lastt, rapid, fp, ip, acc, logbuf, img, buf, cand, tb,
@@ -963,6 +1042,7 @@ def events(pos, vel, tloc, cells, link, tcol, pcol, ccol, tcell, count,
     e2 = fp[F_E2]
     vc = fp[F_VC]
     sheared = gd != 0.0
+    pf = ip[I_PF] != 0
     ncoll = 0
     nev = 0
     while True:
@@ -976,6 +1056,8 @@ def events(pos, vel, tloc, cells, link, tcol, pcol, ccol, tcell, count,
             return ST_MAXEVENTS
         nev += 1
         fp[F_TNOW] = t
+        if pf:
+            prefetch_ahead(N, nc, pos, cells, tcol, tcell, key, ci, cqi, offs)
         j = ip[I_J] if (sheared and not cm) else -1
         if cm and e == N:
             regrid(t, pos, cells, link, tcol, pcol, ccol, tcell, count, key, cqi, cqf, ci,

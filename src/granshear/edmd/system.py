@@ -43,6 +43,10 @@ _HP = 2 << 20          # bytes of a transparent huge page
 #: at N = 108000, 1.015 at 10976 on the lower branch, see docs/edmd.md)
 INTERLEAVE_MIN_N = 20_000
 
+#: System(prefetch=None) gives the event loop cache hints for the next events from this N on
+#: (kernels.prefetch_ahead; measured at N = 108000 and 10976, see docs/edmd.md)
+PREFETCH_MIN_N = 20_000
+
 #: System(comoving=None) uses co-moving cells from this N on (measured: 1.0-1.1 at N = 10976,
 #: 1.38-1.45 at 108000 on strongly sheared states; 0.98 [0.90, 1.08] at 2000, see docs/edmd.md)
 COMOVING_MIN_N = 10_000
@@ -135,6 +139,11 @@ class System:
                      event then loads 2 lines instead of ~7 for them. Same trajectory bit for
                      bit. Default (None): on from N = INTERLEAVE_MIN_N (measured 1.12 at
                      N = 10^5, 1.015 at 10^4; docs/edmd.md)
+    prefetch         : the event loop hints the caches about the next events' lines
+                     (kernels.prefetch_ahead): their state rows, times and keys, and the cell
+                     records the next crossing will scan. Same trajectory bit for bit. Default
+                     (None): on from N = PREFETCH_MIN_N, where the state is beyond the L2
+                     (docs/edmd.md)
     hugepages        : keep the state's arrays in one transparent-huge-page arena
                      (hugepage_arena; the trajectory is the same bit for bit). Off by default:
                      measured at N = 10^5, 1.09 and 1.33 elastic, 0.99 on the lower branch;
@@ -171,12 +180,14 @@ class System:
                  box: float | None = None, log_collisions: int = 0,
                  relabel: float = 0.0, hugepages: bool = False,
                  interleave: bool | None = None, comoving: bool | None = None,
-                 comoving_tilt: float = 0.5, cell_margin: float | None = None):
+                 comoving_tilt: float = 0.5, cell_margin: float | None = None,
+                 prefetch: bool | None = None):
         # the cell and memory options as asked for (None = the default for the System's size
         # and rate): a System rebuilt at another shear rate (shear.rebuilt_at_rate) takes them
         self.build_options = dict(box=box, relabel=relabel, hugepages=hugepages,
                                   interleave=interleave, comoving=comoving,
-                                  comoving_tilt=comoving_tilt, cell_margin=cell_margin)
+                                  comoving_tilt=comoving_tilt, cell_margin=cell_margin,
+                                  prefetch=prefetch)
         if not (float(relabel) >= 0.0):
             raise ValueError(f"relabel must be >= 0 (collisions per particle between "
                              f"renumberings; 0 = never), got {relabel!r}")
@@ -190,6 +201,8 @@ class System:
         N = int(n_particles)
         if interleave is None:
             interleave = N >= INTERLEAVE_MIN_N and not hugepages
+        if prefetch is None:
+            prefetch = N >= PREFETCH_MIN_N
         if N < 2:
             raise ValueError(f"n_particles must be >= 2, got {n_particles!r}")
         self.N = N
@@ -323,6 +336,8 @@ class System:
         ip[K.I_J] = jc
         ip[K.I_SNEXT] = jc + 1
         ip[K.I_LOGCAP] = int(log_collisions)
+        ip[K.I_PF] = int(bool(prefetch))
+        self.prefetch = bool(prefetch)
         if self.comoving:
             ip[K.I_CM] = 1
             fp[K.F_SMAX] = float(comoving_tilt)

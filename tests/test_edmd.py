@@ -2,6 +2,7 @@
 reproducibility, collapse and bad input. Fast (seconds); physics-vs-theory runs are in
 test_edmd_physics.py (marked slow where long)."""
 import math
+import platform
 
 import numpy as np
 import pytest
@@ -749,8 +750,6 @@ def test_prefetch_hints_leave_the_trajectory_unchanged():
     """System(prefetch=True) (the default from PREFETCH_MIN_N on) only adds cache hints for the
     next events: the same run bit for bit, lab-frame and co-moving cells; the hints compile to
     x86 prefetch instructions."""
-    from numba import njit
-    from granshear.edmd import kernels as K
     from granshear.edmd.system import PREFETCH_MIN_N
     kw = dict(gamma_dot=0.05, e1=0.8, e2=0.99, T_init=1.0, seed=1)
     for N, extra in ((1500, {}), (2000, dict(comoving=True))):
@@ -774,7 +773,8 @@ def test_prefetch_hints_leave_the_trajectory_unchanged():
 
     x, m = np.arange(10.0), np.arange(30, dtype=np.int32).reshape(3, 10)
     assert hinted(x, m, 7) == 7.0 + 17
-    assert hinted.inspect_asm(hinted.signatures[0]).count("prefetcht0") == 2
+    if platform.machine() in ("x86_64", "AMD64"):
+        assert hinted.inspect_asm(hinted.signatures[0]).count("prefetcht0") == 2
 
 
 # ----------------------------------------------------------------------------- co-moving cells

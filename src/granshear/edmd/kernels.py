@@ -1172,14 +1172,21 @@ def events(pos, vel, tloc, cells, link, tcol, pcol, ccol, tcell, count,
                 cx = min(max(int(x / ell), 0), nc - 1)
                 full = True
             cn = cx + nc * (cy + nc * cz)
+            inner = interior(cx, cy, cz, nc)
+            m = 0
+            if inner:
+                # interior fast path: the new face from the offsets table, no image corrections
+                # (gathered first: neither the old cell nor the new one is on the new face)
+                m = gather_members(cn, offs, OFF_FACE + 9 * d, 9, cells, link, cand, 0)
+                if pf:
+                    for q in range(m):
+                        prefetch(pos, cand[U(q)])
             cell_remove(i, c_old, cells, link)
             cell_insert(i, cn, cells, link)
             tc, dc = cross_time(i, t, pos, cx, cy, cz, ell, cm, fp)
             tcell[U(i)] = tc
             pad_set(i, cx, cy, cz, dc, pos)
-            if interior(cx, cy, cz, nc):
-                # interior fast path: the new face from the offsets table, no image corrections
-                m = gather_members(cn, offs, OFF_FACE + 9 * d, 9, cells, link, cand, 0)
+            if inner:
                 stage_near(m, cand, t, pos, tb)
                 near_times(i, m, t, pos, tb, 6)
                 take_hits(i, m, cand, tb, 6, tcol, pcol, ccol, count, key, cqi, cqf, ci)

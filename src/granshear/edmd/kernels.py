@@ -970,7 +970,8 @@ def prefetch_ahead(N, nc, pos, cells, tcol, tcell, key, ci, cqi, offs):
     its times and key; for the next event, if it is an interior cell crossing, the record of the
     cell it enters and the 9 records of the new face it will scan (decoded from its row, which
     the hint of the previous event brought in), and its calendar place. The loads the event
-    itself then makes find their lines on the way or there."""
+    itself then makes find their lines on the way or there. (With the same flag a crossing
+    also hints the rows of the candidates it gathers, in events.)"""
     nt = cqi[CQ_NT]
     if nt < 3:
         return

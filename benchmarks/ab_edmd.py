@@ -26,12 +26,15 @@ from __future__ import annotations
 
 import importlib
 import os
+import shutil
 import statistics
 import sys
+import tempfile
 import time
 from pathlib import Path
 
 OUT = Path(__file__).resolve().parent / "out" / "ab_edmd.json"
+_CACHE_ROOT = tempfile.mkdtemp(prefix="ab_edmd_")
 KEYS = {"cell": float, "N": int, "bpe": float, "target": float, "relabel": float, "state": str,
         "hugepages": int, "interleave": int, "comoving": int, "tilt": float, "margin": float,
         "prefetch": int}
@@ -60,6 +63,14 @@ def load(src, kw):
     """A warmed-up System built by the granshear found in src (modules re-imported per variant)."""
     for k in [k for k in sys.modules if k == "granshear" or k.startswith("granshear.")]:
         del sys.modules[k]
+    # every variant compiles in this process, into a cache of its own: two trees whose kernels
+    # differ in their non-inlined functions' set and signatures (a tree with a float32 cell
+    # mirror against main) crashed in one process when both were loaded from the shared cache,
+    # and ran when each compiled here. (Trees that differ inside functions of the same names
+    # bind correctly from the shared cache: checked with a marker written by one tree's
+    # scan_two.)
+    import numba
+    numba.config.CACHE_DIR = tempfile.mkdtemp(prefix="ab_edmd_cache_", dir=_CACHE_ROOT)
     sys.path.insert(0, src)
     try:
         edmd = importlib.import_module("granshear.edmd")
@@ -132,4 +143,7 @@ def main(argv):
 
 
 if __name__ == "__main__":
-    main(sys.argv[1:])
+    try:
+        main(sys.argv[1:])
+    finally:
+        shutil.rmtree(_CACHE_ROOT, ignore_errors=True)

@@ -1002,7 +1002,7 @@ def run_events(pos, vel, tloc, cells, link, tcol, pcol, ccol, tcell, count,
                key, cqi, cqf, ci, lastt, rapid, fp, ip, acc, logbuf, img, buf, cand, tb,
                stamp, offs, t_stop, max_coll, max_events):
     """The event loop with lab-frame cells (see events)."""
-    return events(pos, vel, tloc, cells, link, tcol, pcol, ccol, tcell, count, key, cqi, cqf,
+    return events(pos, vel, cells, link, tcol, pcol, ccol, tcell, count, key, cqi, cqf,
                   ci, lastt, rapid, fp, ip, acc, logbuf, img, buf, cand, tb, stamp, offs,
                   t_stop, max_coll, max_events, False)
 
@@ -1012,18 +1012,20 @@ def run_events_cm(pos, vel, tloc, cells, link, tcol, pcol, ccol, tcell, count,
                   key, cqi, cqf, ci, lastt, rapid, fp, ip, acc, logbuf, img, buf, cand, tb,
                   stamp, offs, t_stop, max_coll, max_events):
     """The event loop with co-moving cells (see events, cm_cells)."""
-    return events(pos, vel, tloc, cells, link, tcol, pcol, ccol, tcell, count, key, cqi, cqf,
+    return events(pos, vel, cells, link, tcol, pcol, ccol, tcell, count, key, cqi, cqf,
                   ci, lastt, rapid, fp, ip, acc, logbuf, img, buf, cand, tb, stamp, offs,
                   t_stop, max_coll, max_events, True)
 
 
 @njit(inline="always", _nrt=False, error_model="numpy")
-def events(pos, vel, tloc, cells, link, tcol, pcol, ccol, tcell, count,
+def events(pos, vel, cells, link, tcol, pcol, ccol, tcell, count,
            key, cqi, cqf, ci, lastt, rapid, fp, ip, acc, logbuf, img, buf, cand, tb,
            stamp, offs, t_stop, max_coll, max_events, cm):
     """Process events in time order until t_stop, max_coll collisions or max_events events.
     cm: co-moving cells (cm_cells), a constant of each of the two compiled loops run_events and
-    run_events_cm, inlined there, so that neither carries the other's branches.
+    run_events_cm, inlined there, so that neither carries the other's branches. (At most 30
+    arguments: CPython 3.11 compiles a call with more as f(*args), which numba's inliner
+    rejects: "Calling a closure with *args is unsupported". run_events' tloc is not passed on.)
 
     img (6 doubles), buf (64 ints), cand (N + 8 int32), tb (8 x (N + 8) doubles: staging rows and
     contact times, see contact_times) and stamp (one int32 per cell, see scan_two) are scratch

@@ -4,11 +4,12 @@ in separate processes compares noise; here every variant runs in short alternati
 chunk's rate is divided by the first variant's chunk next to it.
 
     git worktree add /tmp/base <commit>
-    taskset -c 0 .venv/bin/python benchmarks/ab_edmd.py /tmp/base/src src          # ~2 min
+    taskset -c 0 .venv/bin/python benchmarks/ab_edmd.py /tmp/base/src src          # ~4 min
     taskset -c 0 .venv/bin/python benchmarks/ab_edmd.py src src@cell=2.5 src@N=5000
 
-A variant is a source tree (its ``granshear`` is imported from there; NUMBA_CACHE_DIR is shared,
-numba keys the cache by source path) with optional ``@key=value`` settings: ``cell`` (cell side in
+A variant is a source tree (its ``granshear`` is imported from there and compiled in this
+process into a numba cache of its own, ~1 min per variant, removed at the end) with optional
+``@key=value`` settings: ``cell`` (cell side in
 d), ``N``, ``bpe`` and ``target`` (calendar buckets per entry, events per bucket), ``relabel``
 (System's collisions per particle between renumberings in cell order, 0 = off), ``hugepages``
 (0/1: System's huge-page arena), ``interleave`` (0/1), ``prefetch`` (0/1: the event loop's

@@ -676,17 +676,16 @@ def gather_members(c0, offs, o0, no, cells, link, cand, m):
     (A list of cells: c0 = 0, offs = the list; the interior fast path: c0 = the cell, offs =
     the neighbour_offsets table.)
 
-    The 3 member slots of each record are copied unconditionally, so a cell with up to 3
-    particles costs no branch (cand has 8 spare entries at the end for that); only an
-    overflowing cell walks its list.
+    The KC - 1 member slots of each record are copied unconditionally, so a cell with up to
+    KC - 1 particles costs no branch (cand has 8 >= KC - 1 spare entries at the end for that);
+    only an overflowing cell walks its list.
     """
     for q in range(no):
         cc = c0 + offs[U(o0 + q)]
         base = cc * KC
         n = cells[U(base)]
-        cand[U(m)] = cells[U(base + 1)]
-        cand[U(m + 1)] = cells[U(base + 2)]
-        cand[U(m + 2)] = cells[U(base + 3)]
+        for p in range(KC - 1):
+            cand[U(m + p)] = cells[U(base + 1 + p)]
         if n > KC - 1:
             k = cells[overflow_slot(cells, cc)]
             mm = m + KC - 1

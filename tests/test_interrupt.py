@@ -144,8 +144,20 @@ def interrupt_then_rerun(wd: Path, reference: Path, how: str) -> str:
     assert ok, "no simulation job was seen running:\n" + "".join(watch.lines[-40:])
     running = watch.running("run_md")
     time.sleep(0.5)  # inside the job's script, not at its very start
+    presses = 0
     if how == "INT":
-        proc.send_signal(signal.SIGINT)
+        # Snakemake (9.27) can drop a Ctrl-C: its log handler (ColorizingTextHandler.emit)
+        # catches KeyboardInterrupt and passes, so an interrupt that lands while it writes a log
+        # line is lost and the run goes on. A user presses Ctrl-C again; so does this test, up
+        # to three times, 10 s apart, while no "Terminating processes" line has appeared
+        while presses < 3:
+            proc.send_signal(signal.SIGINT)
+            presses += 1
+            if watch.wait_for(lambda: any("Terminating processes on user request" in x
+                                          for x in watch.lines), 10.0):
+                break
+            if proc.poll() is not None:
+                break
     else:
         os.killpg(proc.pid, signal.SIGKILL)
     proc.wait(timeout=120)
@@ -182,7 +194,8 @@ def interrupt_then_rerun(wd: Path, reference: Path, how: str) -> str:
     # the jobs that were running at the interruption were redone
     assert "run_md" in r.stdout + r.stderr
     return f"{how}: {len(running)} simulation(s) running, {len(done)} of 5 done, " \
-           f"{len(leftovers)} unfinished temporaries left"
+           f"{len(leftovers)} unfinished temporaries left" + \
+           (f", {presses} SIGINT(s) sent" if how == "INT" else "")
 
 
 @pytest.mark.parametrize("how", ["INT", "KILL"])

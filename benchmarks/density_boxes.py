@@ -12,6 +12,9 @@ choice sets the time unit alone) and records
     bin counts over mean × S(0), S(0) = (1-φ)^4/(1+4φ+4φ²-4φ³+φ⁴) the Carnahan–Starling structure
     factor at k = 0 (of order 1 for a uniform fluid, somewhat above it for bins of a few d;
     clusters or bands make it grow with the box), averaged over the snapshots;
+  - in the same snapshots, the coherent flow (velocity_indices): the share of the peculiar
+    kinetic energy in the slab mean flows along x, y, z, per velocity component (a secondary
+    flow such as v_x(z) raises T* with no density structure);
   - T*, η* against the Enskog theory at the MD's γ̇*.
 
     taskset -c 1 nice .venv/bin/python benchmarks/density_boxes.py           # ~30-60 min
@@ -66,6 +69,32 @@ def density_indices(pos, L, phi, cell=4.0):
     return out
 
 
+def velocity_indices(pos, V, L):
+    """Coherent flow in slabs along x, y, z: for each axis a, the slab means u_s of the peculiar
+    velocity V (slabs of ~3 d across a) give E_a = sum_s n_s |u_s|^2, which a uniform fluid fills
+    with noise alone, E_a ~ 3 T (n_slabs - 1) (each slab mean of n_s velocities of variance T per
+    component, the total momentum zero), as in granshear.edmd.shear.secondary_flow. Returns
+    E_a / (3 T (n_slabs - 1)) (index: ~1 uniform, grows with a coherent secondary flow) and the
+    share of the kinetic energy that flow carries, (E_a - 3 T (n_slabs - 1)) / (3 N T), per
+    velocity component too (which component carries it tells the mode)."""
+    p = pos - L * np.floor(pos / L)
+    N = len(V)
+    T = float(np.sum(V * V)) / (3.0 * N)
+    nb = max(4, int(round(L / 3.0)))
+    out = {}
+    for k, name in enumerate("xyz"):
+        b = np.minimum((p[:, k] / L * nb).astype(int), nb - 1)
+        n = np.bincount(b, minlength=nb).astype(float)
+        sums = np.stack([np.bincount(b, weights=V[:, c], minlength=nb) for c in range(3)], 1)
+        ok = n > 0
+        e_c = np.sum(sums[ok] ** 2 / n[ok, None], axis=0)     # per component, noise ~ T n_slabs
+        out[f"vindex_{name}"] = float(e_c.sum() / (3.0 * T * (nb - 1)))
+        out[f"vshare_{name}"] = float((e_c.sum() - 3.0 * T * (nb - 1)) / (3.0 * N * T))
+        for c, cname in enumerate("xyz"):
+            out[f"vshare_{name}_{cname}"] = float((e_c[c] - T * (nb - 1)) / (3.0 * N * T))
+    return out
+
+
 class Snapshots:
     """A :func:`granshear.drive.run` control that takes the density indices of the configuration
     every ``every`` samples once a third of the collision budget is spent (it never stops the
@@ -77,7 +106,10 @@ class Snapshots:
 
     def update(self, engine):
         if engine.n_samples % self.every == 0 and engine.n_collisions > self.budget / 3:
-            self.rows.append(density_indices(engine.sys.positions(), self.L, self.phi))
+            pos = engine.sys.positions()
+            row = density_indices(pos, self.L, self.phi)
+            row.update(velocity_indices(pos, engine.sys.peculiar_velocities(), self.L))
+            self.rows.append(row)
         return None
 
     def summary(self):
@@ -85,7 +117,8 @@ class Snapshots:
         if not self.rows:
             return out
         for k in ("index_x", "index_y", "index_z", "index_cells", "amplitude_x", "amplitude_y",
-                  "amplitude_z"):
+                  "amplitude_z", "vindex_x", "vindex_y", "vindex_z", "vshare_x", "vshare_y",
+                  "vshare_z") + tuple(f"vshare_{a}_{c}" for a in "xyz" for c in "xyz"):
             v = np.array([r[k] for r in self.rows])
             out[k] = float(v.mean())
             out[k + "_err"] = float(v.std(ddof=1) / math.sqrt(len(v))) if len(v) > 1 else math.nan
@@ -145,7 +178,10 @@ def fmt(r):
             f"idx x {r.get('index_x', math.nan):.2f} y {r.get('index_y', math.nan):.2f} "
             f"z {r.get('index_z', math.nan):.2f} cells {r.get('index_cells', math.nan):.2f} "
             f"({r['n_snapshots']} snapshots; slab |ρ/ρ̄−1| x {r.get('amplitude_x', math.nan):.2f} "
-            f"y {r.get('amplitude_y', math.nan):.2f} z {r.get('amplitude_z', math.nan):.2f}) | strain {r['strain']:.0f} "
+            f"y {r.get('amplitude_y', math.nan):.2f} z {r.get('amplitude_z', math.nan):.2f}) | "
+            f"flow share x {r.get('vshare_x', math.nan):.3f} y {r.get('vshare_y', math.nan):.3f} "
+            f"z {r.get('vshare_z', math.nan):.3f} (v_x(z) {r.get('vshare_z_x', math.nan):.3f}) | "
+            f"strain {r['strain']:.0f} "
             f"{r['collisions_per_second']:.3g}/s {r['wall_seconds']:.0f} s | {r['flags']}")
 
 

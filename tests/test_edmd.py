@@ -879,6 +879,48 @@ def test_run_shear_reports_density_index():
     assert cl["n_slabs"] >= 4 and not any(f.startswith("clustered") for f in r.flags)
 
 
+def test_slab_flow_share_zero_for_noise_and_measures_a_secondary_flow():
+    from granshear.edmd import kernels as K
+    from granshear.edmd.shear import FLOW_SHARE_MAX, secondary_flow
+    rng = np.random.default_rng(7)
+    N, L, nb, ns, gd, T = 4000, 30.0, 10, 60, 0.02, 0.1
+    E, Ew = np.zeros((ns, 4)), np.zeros((ns, 4))
+    work = (np.zeros((3, nb)), np.zeros((3, nb, 3)))
+    A = 0.8 * np.sqrt(T)                      # a flow v_x = A sin(2 pi z / L): share A^2/2 / 3T
+    for s in range(ns):
+        pos = rng.uniform(0.0, L, (N, 3))
+        V = rng.normal(0.0, np.sqrt(T), (N, 3))
+        V -= V.mean(axis=0)                   # zero total momentum, as in the box
+        vel = V.copy()
+        vel[:, 0] += gd * (pos[:, 1] - K.FRAME * L)     # the lab frame: shear flow + V
+        K.slab_flow(pos, vel, gd, L, nb, *work, E[s])
+        vel[:, 0] += A * np.sin(2.0 * np.pi * pos[:, 2] / L)
+        K.slab_flow(pos, vel, gd, L, nb, *work, Ew[s])
+    assert E[:, 3] == pytest.approx(np.full(ns, 3.0 * N * T), rel=0.05)
+    flags = []
+    ok, info = secondary_flow(E, N, nb, flags)
+    # noise alone: index 1 within its scatter (60 samples of a chi^2 with 3 (nb - 1) dof)
+    assert ok and not flags
+    assert all(abs(v - 1.0) < 0.1 for v in info["flow_index"].values()), info
+    assert all(abs(v) < 3e-3 for v in info["flow_share"].values()), info
+    flags = []
+    ok, info = secondary_flow(Ew, N, nb, flags)
+    want = (A * A / 2.0) / (3.0 * T + A * A / 2.0)     # slabs of L/10 resolve 97 % of it
+    assert ok is False and flags[0].startswith("secondary_flow(")
+    assert info["flow_share"]["z"] == pytest.approx(want, rel=0.05)
+    assert info["flow_share"]["z"] > FLOW_SHARE_MAX
+    assert abs(info["flow_share"]["x"]) < 3e-3 and abs(info["flow_share"]["y"]) < 3e-3
+    assert secondary_flow(E[:10], N, nb, [])[0] is None       # too few samples: no verdict
+
+
+def test_run_shear_reports_secondary_flow():
+    r = edmd.run_shear(0.8, 0.8, 0.05, n_particles=300, collisions_per_particle=60, seed=2)
+    sf = r.extra["profiles"]["secondary_flow"]
+    # a dilute sheared gas in a small box: no coherent flow beyond noise
+    assert all(abs(v) < 0.02 for v in sf["flow_share"].values()), sf
+    assert not any(f.startswith("secondary_flow") for f in r.flags)
+
+
 # ----------------------------------------------------------------------------- cell margins
 @pytest.mark.parametrize("gd,comoving,tilt", [(0.6, False, 0.5), (0.6, True, 0.5),
                                               (-0.55, True, 1.0), (0.0, False, 0.5)])

@@ -1597,6 +1597,39 @@ def slab_counts(pos, L, nbins, out):
 
 
 @njit(cache=True, _nrt=False)
+def slab_flow(pos, vel, gd, L, nbins, cnt, vsum, out):
+    """Coherent flow in slabs: with the peculiar velocity V = v - gd (y - L/2) e_x and slabs b of
+    nbins along each axis a, writes out[a] = sum_b |sum_{i in b} V_i|^2 / n_b (the kinetic energy,
+    times 2, of the slabs' mean flows) for a = x, y, z and out[3] = sum_i |V_i|^2 (all particles
+    at the same time). cnt (3, nbins) and vsum (3, nbins, 3) are scratch space."""
+    cnt[:, :] = 0.0
+    vsum[:, :, :] = 0.0
+    tot = 0.0
+    for i in range(pos.shape[0]):
+        y = pos[i, 1] - L * math.floor(pos[i, 1] / L)
+        v0 = vel[i, 0] - gd * (y - FRAME * L)
+        v1 = vel[i, 1]
+        v2 = vel[i, 2]
+        tot += v0 * v0 + v1 * v1 + v2 * v2
+        for a in range(3):
+            q = pos[i, a] - L * math.floor(pos[i, a] / L)
+            b = int(q / L * nbins)
+            if b >= nbins:
+                b = nbins - 1
+            cnt[a, b] += 1.0
+            vsum[a, b, 0] += v0
+            vsum[a, b, 1] += v1
+            vsum[a, b, 2] += v2
+    for a in range(3):
+        e = 0.0
+        for b in range(nbins):
+            if cnt[a, b] > 0.0:
+                e += (vsum[a, b, 0] ** 2 + vsum[a, b, 1] ** 2 + vsum[a, b, 2] ** 2) / cnt[a, b]
+        out[a] = e
+    out[3] = tot
+
+
+@njit(cache=True, _nrt=False)
 def peculiar_temperature(pos, gd, L):
     """T = sum m V^2 / (3 N) with V = v - gd (y - L/2) e_x, y folded into [0, L) (all particles at
     the same time). One pass, no copies: System.chunk_dt needs T once per chunk, and the numpy form

@@ -304,6 +304,40 @@ def clustering(counts, N: int, phi: float, flags: list) -> tuple[bool | None, di
     return ok, info
 
 
+#: A run in which, time-averaged over the steady samples, more than this share of the peculiar
+#: kinetic energy sits in the mean flows of slabs along y or z (:func:`secondary_flow`) is
+#: flagged ``secondary_flow`` and not homogeneous: its T counts that flow's energy as heat, and
+#: its shear is no longer uniform. Measured with benchmarks/density_boxes.py (e = 0.7, φ = 0.1,
+#: 250 strain units): boxes of 17.4 d and 21.9 d 1.5-2.0 % (T* within 2 % of Enskog–Grad),
+#: 27.6 d 13 % along z (T* +23 %, in a flow v_x(z) along the flow, varying along the vorticity
+#: direction); the dilute gas of the letter's figures well below 1 %.
+FLOW_SHARE_MAX = 0.05
+
+
+def secondary_flow(E, N: int, n_slabs: int, flags: list) -> tuple[bool | None, dict]:
+    """Coherent flow in slabs of ~3 d along x, y, z over the steady samples.
+
+    E: (n_samples, 4) from :func:`granshear.edmd.kernels.slab_flow`: per axis a,
+    E_a = sum_slabs |sum V|^2 / n_slab, and sum |V|^2. Uncorrelated velocities of zero total
+    momentum give E_a = 3 T (n_slabs - 1) on average (each slab mean is noise), so the share of
+    the kinetic energy in the slabs' mean flows is (E_a - 3 T (n_slabs - 1)) / sum |V|^2, with
+    3 T = sum |V|^2 / N: ~0 in a uniform state (its index E_a / (3 T (n_slabs - 1)) ~1).
+    Flags ``secondary_flow`` when the time-averaged share along y or z exceeds
+    :data:`FLOW_SHARE_MAX` (x, the flow direction, is reported, not used: modes varying along x
+    are sheared away)."""
+    if E.shape[0] < 20:
+        return None, {}
+    noise = E[:, 3:4] / N * (n_slabs - 1)
+    share = ((E[:, :3] - noise) / E[:, 3:4]).mean(axis=0)
+    index = (E[:, :3] / noise).mean(axis=0)
+    info = {"flow_share": dict(zip("xyz", map(float, share))),
+            "flow_index": dict(zip("xyz", map(float, index))),
+            "flow_share_threshold": FLOW_SHARE_MAX, "n_slabs": int(n_slabs)}
+    ok = bool(share[1:].max() <= FLOW_SHARE_MAX)
+    if not ok:
+        flags.append("secondary_flow(" + ", ".join(f"share_{a}={v:.3f}" for a, v in
+                                                   zip("xyz", share)) + ")")
+    return ok, info
 
 
 # ============================================================================ the engine's part
@@ -363,6 +397,8 @@ class ShearRun:
         self.prof_v = np.zeros((cap, self.n_bins))
         self.n_slabs = slab_bins(self.sys.L)
         self.slabs = np.zeros((cap, 3, self.n_slabs))   # per-sample slab counts along x, y, z
+        self.flow = np.zeros((cap, 4))      # per-sample slab mean-flow energies (slab_flow)
+        self._flow_work = (np.zeros((3, self.n_slabs)), np.zeros((3, self.n_slabs, 3)))
         self.n_samples = 0
         self.idle = 0
         self.n_events = 0.0
@@ -381,6 +417,7 @@ class ShearRun:
         self.prof_c = np.concatenate([self.prof_c, np.zeros_like(self.prof_c)])
         self.prof_v = np.concatenate([self.prof_v, np.zeros_like(self.prof_v)])
         self.slabs = np.concatenate([self.slabs, np.zeros_like(self.slabs)])
+        self.flow = np.concatenate([self.flow, np.zeros_like(self.flow)])
 
     def advance(self):
         """One sample; a sample the budget ends inside is dropped (``finish`` syncs the rest)."""
@@ -401,6 +438,8 @@ class ShearRun:
         K.y_profile(sysm.pos, sysm.vel, self.gamma_dot, sysm.L, self.n_bins, self.prof_c[ns],
                     self.prof_v[ns])
         K.slab_counts(sysm.pos, sysm.L, self.n_slabs, self.slabs[ns])
+        K.slab_flow(sysm.pos, sysm.vel, self.gamma_dot, sysm.L, self.n_slabs, *self._flow_work,
+                    self.flow[ns])
         self.n_samples = ns = ns + 1
         Tcur = (a[K.A_KXX] + a[K.A_KYY] + a[K.A_KZZ]) / (3.0 * N * dt)
         self.prog.update(sysm.n_collisions, T=float(Tcur), t=float(sysm.time))
@@ -418,7 +457,8 @@ class ShearRun:
         self.wall_seconds = time.perf_counter() - self.t0
 
     # ------------------------------------------------------------------ checkpoints
-    _NOT_STATE = ("sys", "prog", "law", "opt", "t0")   # objects, arguments, the wall clock
+    _NOT_STATE = ("sys", "prog", "law", "opt", "t0", "_flow_work")  # objects, arguments, the
+    # wall clock, scratch space
 
     def state(self) -> dict:
         """The run's whole state (its per-sample tables and counters, and every array and
@@ -471,6 +511,10 @@ class ShearRun:
                                             res.T, flags)
         uniform, prof["clustering"] = clustering(self.slabs[i0:self.n_samples],
                                                  self.n_particles, self.phi, flags)
+        if uniform is False:
+            res.homogeneous = False
+        uniform, prof["secondary_flow"] = secondary_flow(self.flow[i0:self.n_samples],
+                                                         self.n_particles, self.n_slabs, flags)
         if uniform is False:
             res.homogeneous = False
         ex.update(self.steady_info(an, series, res, prof))

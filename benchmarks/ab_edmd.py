@@ -35,7 +35,7 @@ import time
 from pathlib import Path
 
 OUT = Path(__file__).resolve().parent / "out" / "ab_edmd.json"
-_CACHE_ROOT = tempfile.mkdtemp(prefix="ab_edmd_")
+_CACHE_ROOT: list[str] = []     # the per-variant caches' root, made by the first load()
 KEYS = {"cell": float, "N": int, "bpe": float, "target": float, "relabel": float, "state": str,
         "hugepages": int, "interleave": int, "comoving": int, "tilt": float, "margin": float,
         "prefetch": int}
@@ -71,7 +71,9 @@ def load(src, kw):
     # bind correctly from the shared cache: checked with a marker written by one tree's
     # scan_two.)
     import numba
-    numba.config.CACHE_DIR = tempfile.mkdtemp(prefix="ab_edmd_cache_", dir=_CACHE_ROOT)
+    if not _CACHE_ROOT:
+        _CACHE_ROOT.append(tempfile.mkdtemp(prefix="ab_edmd_"))
+    numba.config.CACHE_DIR = tempfile.mkdtemp(prefix="ab_edmd_cache_", dir=_CACHE_ROOT[0])
     sys.path.insert(0, src)
     try:
         edmd = importlib.import_module("granshear.edmd")
@@ -147,4 +149,5 @@ if __name__ == "__main__":
     try:
         main(sys.argv[1:])
     finally:
-        shutil.rmtree(_CACHE_ROOT, ignore_errors=True)
+        for root in _CACHE_ROOT:
+            shutil.rmtree(root, ignore_errors=True)

@@ -911,6 +911,17 @@ def test_slab_flow_share_zero_for_noise_and_measures_a_secondary_flow():
     assert info["flow_share"]["z"] > FLOW_SHARE_MAX
     assert abs(info["flow_share"]["x"]) < 3e-3 and abs(info["flow_share"]["y"]) < 3e-3
     assert secondary_flow(E[:10], N, nb, [])[0] is None       # too few samples: no verdict
+    # a box of a dozen particles: each sample's share is noise of ~10 %; no flag from it
+    small = np.zeros((40, 4))
+    for s in range(40):
+        pos = rng.uniform(0.0, 8.0, (12, 3))
+        V = rng.normal(0.0, np.sqrt(T), (12, 3))
+        V -= V.mean(axis=0)
+        K.slab_flow(pos, V, 0.0, 8.0, 4, *(np.zeros((3, 4)), np.zeros((3, 4, 3))), small[s])
+    flags = []
+    ok, info = secondary_flow(small, 12, 4, flags)
+    assert ok and not flags, info
+    assert max(info["flow_share_err"].values()) > 0.01         # the noise it allowed for
 
 
 def test_run_shear_reports_secondary_flow():

@@ -305,7 +305,8 @@ def clustering(counts, N: int, phi: float, flags: list) -> tuple[bool | None, di
 
 
 #: A run in which, time-averaged over the steady samples, more than this share of the peculiar
-#: kinetic energy sits in the mean flows of slabs along y or z (:func:`secondary_flow`) is
+#: kinetic energy (by two standard errors) sits in the mean flows of slabs along y or z
+#: (:func:`secondary_flow`) is
 #: flagged ``secondary_flow`` and not homogeneous: its T counts that flow's energy as heat, and
 #: its shear is no longer uniform. Measured with benchmarks/density_boxes.py (e = 0.7, φ = 0.1,
 #: 250 strain units): boxes of 17.4 d and 21.9 d 1.5-2.0 % (T* within 2 % of Enskog–Grad),
@@ -323,17 +324,21 @@ def secondary_flow(E, N: int, n_slabs: int, flags: list) -> tuple[bool | None, d
     the kinetic energy in the slabs' mean flows is (E_a - 3 T (n_slabs - 1)) / sum |V|^2, with
     3 T = sum |V|^2 / N: ~0 in a uniform state (its index E_a / (3 T (n_slabs - 1)) ~1).
     Flags ``secondary_flow`` when the time-averaged share along y or z exceeds
-    :data:`FLOW_SHARE_MAX` (x, the flow direction, is reported, not used: modes varying along x
-    are sheared away)."""
+    :data:`FLOW_SHARE_MAX` by more than two of its standard errors (:func:`mean_sem`: in a box of
+    a few dozen particles the noise alone moves a sample's share by ~10 %); x, the flow
+    direction, is reported, not used (modes varying along x are sheared away)."""
     if E.shape[0] < 20:
         return None, {}
     noise = E[:, 3:4] / N * (n_slabs - 1)
-    share = ((E[:, :3] - noise) / E[:, 3:4]).mean(axis=0)
+    series = (E[:, :3] - noise) / E[:, 3:4]
+    share, err = np.array([mean_sem(series[:, a], [], f"flow_share_{ax}")
+                           for a, ax in enumerate("xyz")]).T
     index = (E[:, :3] / noise).mean(axis=0)
     info = {"flow_share": dict(zip("xyz", map(float, share))),
+            "flow_share_err": dict(zip("xyz", map(float, err))),
             "flow_index": dict(zip("xyz", map(float, index))),
             "flow_share_threshold": FLOW_SHARE_MAX, "n_slabs": int(n_slabs)}
-    ok = bool(share[1:].max() <= FLOW_SHARE_MAX)
+    ok = bool((share - 2.0 * err)[1:].max() <= FLOW_SHARE_MAX)
     if not ok:
         flags.append("secondary_flow(" + ", ".join(f"share_{a}={v:.3f}" for a, v in
                                                    zip("xyz", share)) + ")")

@@ -35,6 +35,7 @@ import numpy as np
 from granshear import drive
 from granshear import enskog as en
 from granshear import theory
+from granshear.edmd import kernels as K
 from granshear.edmd import shear as es
 from granshear.io import provenance, write_json
 
@@ -69,29 +70,25 @@ def density_indices(pos, L, phi, cell=4.0):
     return out
 
 
-def velocity_indices(pos, V, L):
-    """Coherent flow in slabs along x, y, z: for each axis a, the slab means u_s of the peculiar
-    velocity V (slabs of ~3 d across a) give E_a = sum_s n_s |u_s|^2, which a uniform fluid fills
-    with noise alone, E_a ~ 3 T (n_slabs - 1) (each slab mean of n_s velocities of variance T per
-    component, the total momentum zero), as in granshear.edmd.shear.secondary_flow. Returns
-    E_a / (3 T (n_slabs - 1)) (index: ~1 uniform, grows with a coherent secondary flow) and the
-    share of the kinetic energy that flow carries, (E_a - 3 T (n_slabs - 1)) / (3 N T), per
-    velocity component too (which component carries it tells the mode)."""
-    p = pos - L * np.floor(pos / L)
-    N = len(V)
-    T = float(np.sum(V * V)) / (3.0 * N)
-    nb = max(4, int(round(L / 3.0)))
+def velocity_indices(sysm, gamma_dot):
+    """Coherent flow in slabs along x, y, z, from run_shear's own per-sample measure
+    (granshear.edmd.kernels.slab_flow, read as granshear.edmd.shear.secondary_flow reads it):
+    per axis a the index E_a / (3 T (n_slabs - 1)) (~1 uniform, grows with a secondary flow) and
+    the share of the peculiar kinetic energy in the slabs' mean flows,
+    (E_a - 3 T (n_slabs - 1)) / sum |V|^2, also per velocity component c (which component
+    carries it tells the mode)."""
+    nb = es.slab_bins(sysm.L)
+    e = np.zeros(10)
+    K.slab_flow(sysm.pos, sysm.vel, gamma_dot, sysm.L, nb, np.zeros((3, nb)),
+                np.zeros((3, nb, 3)), e)
+    noise = e[9] / sysm.N * (nb - 1)         # 3 T (n_slabs - 1)
+    ec = e[:9].reshape(3, 3)
     out = {}
     for k, name in enumerate("xyz"):
-        b = np.minimum((p[:, k] / L * nb).astype(int), nb - 1)
-        n = np.bincount(b, minlength=nb).astype(float)
-        sums = np.stack([np.bincount(b, weights=V[:, c], minlength=nb) for c in range(3)], 1)
-        ok = n > 0
-        e_c = np.sum(sums[ok] ** 2 / n[ok, None], axis=0)     # per component, noise ~ T n_slabs
-        out[f"vindex_{name}"] = float(e_c.sum() / (3.0 * T * (nb - 1)))
-        out[f"vshare_{name}"] = float((e_c.sum() - 3.0 * T * (nb - 1)) / (3.0 * N * T))
+        out[f"vindex_{name}"] = float(ec[k].sum() / noise)
+        out[f"vshare_{name}"] = float((ec[k].sum() - noise) / e[9])
         for c, cname in enumerate("xyz"):
-            out[f"vshare_{name}_{cname}"] = float((e_c[c] - T * (nb - 1)) / (3.0 * N * T))
+            out[f"vshare_{name}_{cname}"] = float((ec[k, c] - noise / 3.0) / e[9])
     return out
 
 
@@ -106,9 +103,8 @@ class Snapshots:
 
     def update(self, engine):
         if engine.n_samples % self.every == 0 and engine.n_collisions > self.budget / 3:
-            pos = engine.sys.positions()
-            row = density_indices(pos, self.L, self.phi)
-            row.update(velocity_indices(pos, engine.sys.peculiar_velocities(), self.L))
+            row = density_indices(engine.sys.positions(), self.L, self.phi)
+            row.update(velocity_indices(engine.sys, engine.gamma_dot))
             self.rows.append(row)
         return None
 

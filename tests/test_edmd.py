@@ -884,8 +884,8 @@ def test_slab_flow_share_zero_for_noise_and_measures_a_secondary_flow():
     from granshear.edmd.shear import FLOW_SHARE_MAX, secondary_flow
     rng = np.random.default_rng(7)
     N, L, nb, ns, gd, T = 4000, 30.0, 10, 60, 0.02, 0.1
-    E, Ew = np.zeros((ns, 4)), np.zeros((ns, 4))
-    work = (np.zeros((3, nb)), np.zeros((3, nb, 3)))
+    E, Ew = np.zeros((ns, 10)), np.zeros((ns, 10))
+    counts, vsum = np.zeros((3, nb)), np.zeros((3, nb, 3))
     A = 0.8 * np.sqrt(T)                      # a flow v_x = A sin(2 pi z / L): share A^2/2 / 3T
     for s in range(ns):
         pos = rng.uniform(0.0, L, (N, 3))
@@ -893,10 +893,18 @@ def test_slab_flow_share_zero_for_noise_and_measures_a_secondary_flow():
         V -= V.mean(axis=0)                   # zero total momentum, as in the box
         vel = V.copy()
         vel[:, 0] += gd * (pos[:, 1] - K.FRAME * L)     # the lab frame: shear flow + V
-        K.slab_flow(pos, vel, gd, L, nb, *work, E[s])
+        K.slab_flow(pos, vel, gd, L, nb, counts, vsum, E[s])
         vel[:, 0] += A * np.sin(2.0 * np.pi * pos[:, 2] / L)
-        K.slab_flow(pos, vel, gd, L, nb, *work, Ew[s])
-    assert E[:, 3] == pytest.approx(np.full(ns, 3.0 * N * T), rel=0.05)
+        K.slab_flow(pos, vel, gd, L, nb, counts, vsum, Ew[s])
+        # the slab counts of the same pass (run_shear's density index reads them)
+        for a in range(3):
+            np.testing.assert_array_equal(
+                counts[a], np.bincount((pos[:, a] / L * nb).astype(int), minlength=nb))
+    assert E[:, 9] == pytest.approx(np.full(ns, 3.0 * N * T), rel=0.05)
+    # the planted flow changes v_x alone: the v_y and v_z energies are the same numbers, and
+    # the slabs along z carry it in their v_x means (N A^2/2, 97 % resolved by L/10 slabs)
+    np.testing.assert_array_equal(Ew[:, [1, 2, 4, 5, 7, 8]], E[:, [1, 2, 4, 5, 7, 8]])
+    assert (Ew[:, 6] - E[:, 6]).mean() == pytest.approx(0.967 * N * A * A / 2.0, rel=0.05)
     flags = []
     ok, info = secondary_flow(E, N, nb, flags)
     # noise alone: index 1 within its scatter (60 samples of a chi^2 with 3 (nb - 1) dof)
@@ -912,12 +920,12 @@ def test_slab_flow_share_zero_for_noise_and_measures_a_secondary_flow():
     assert abs(info["flow_share"]["x"]) < 3e-3 and abs(info["flow_share"]["y"]) < 3e-3
     assert secondary_flow(E[:10], N, nb, [])[0] is None       # too few samples: no verdict
     # a box of a dozen particles: each sample's share is noise of ~10 %; no flag from it
-    small = np.zeros((40, 4))
+    small = np.zeros((40, 10))
     for s in range(40):
         pos = rng.uniform(0.0, 8.0, (12, 3))
         V = rng.normal(0.0, np.sqrt(T), (12, 3))
         V -= V.mean(axis=0)
-        K.slab_flow(pos, V, 0.0, 8.0, 4, *(np.zeros((3, 4)), np.zeros((3, 4, 3))), small[s])
+        K.slab_flow(pos, V, 0.0, 8.0, 4, np.zeros((3, 4)), np.zeros((3, 4, 3)), small[s])
     flags = []
     ok, info = secondary_flow(small, 12, 4, flags)
     assert ok and not flags, info

@@ -1583,26 +1583,13 @@ def y_profile(pos, vel, gd, L, nbins, counts, vxsum):
 
 
 @njit(cache=True, _nrt=False)
-def slab_counts(pos, L, nbins, out):
-    """Add to ``out[a, b]`` the number of particles in slab b of nbins along axis a = x, y, z
-    (positions folded into the box; all particles at the same time)."""
-    for i in range(pos.shape[0]):
-        for a in range(3):
-            q = pos[i, a]
-            q -= L * math.floor(q / L)
-            b = int(q / L * nbins)
-            if b >= nbins:
-                b = nbins - 1
-            out[a, b] += 1.0
-
-
-@njit(cache=True, _nrt=False)
-def slab_flow(pos, vel, gd, L, nbins, cnt, vsum, out):
-    """Coherent flow in slabs: with the peculiar velocity V = v - gd (y - L/2) e_x and slabs b of
-    nbins along each axis a, writes out[a] = sum_b |sum_{i in b} V_i|^2 / n_b (the kinetic energy,
-    times 2, of the slabs' mean flows) for a = x, y, z and out[3] = sum_i |V_i|^2 (all particles
-    at the same time). cnt (3, nbins) and vsum (3, nbins, 3) are scratch space."""
-    cnt[:, :] = 0.0
+def slab_flow(pos, vel, gd, L, nbins, counts, vsum, out):
+    """Slab counts and the slabs' mean flows, in one pass over the particles (all at the same
+    time, positions folded into the box). With slabs b of nbins along each axis a and the
+    peculiar velocity V = v - gd (y - L/2) e_x: counts[a, b] = n_b (written);
+    out[3 a + c] = sum_b (sum_{i in b} V_c,i)^2 / n_b (twice the kinetic energy of the slabs'
+    mean flows in component c) and out[9] = sum_i |V_i|^2. vsum (3, nbins, 3) is scratch."""
+    counts[:, :] = 0.0
     vsum[:, :, :] = 0.0
     tot = 0.0
     for i in range(pos.shape[0]):
@@ -1616,17 +1603,18 @@ def slab_flow(pos, vel, gd, L, nbins, cnt, vsum, out):
             b = int(q / L * nbins)
             if b >= nbins:
                 b = nbins - 1
-            cnt[a, b] += 1.0
+            counts[a, b] += 1.0
             vsum[a, b, 0] += v0
             vsum[a, b, 1] += v1
             vsum[a, b, 2] += v2
     for a in range(3):
-        e = 0.0
-        for b in range(nbins):
-            if cnt[a, b] > 0.0:
-                e += (vsum[a, b, 0] ** 2 + vsum[a, b, 1] ** 2 + vsum[a, b, 2] ** 2) / cnt[a, b]
-        out[a] = e
-    out[3] = tot
+        for c in range(3):
+            e = 0.0
+            for b in range(nbins):
+                if counts[a, b] > 0.0:
+                    e += vsum[a, b, c] ** 2 / counts[a, b]
+            out[3 * a + c] = e
+    out[9] = tot
 
 
 @njit(cache=True, _nrt=False)

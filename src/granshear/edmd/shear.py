@@ -318,8 +318,8 @@ FLOW_SHARE_MAX = 0.05
 def secondary_flow(E, N: int, n_slabs: int, flags: list) -> tuple[bool | None, dict]:
     """Coherent flow in slabs of ~3 d along x, y, z over the steady samples.
 
-    E: (n_samples, 4) from :func:`granshear.edmd.kernels.slab_flow`: per axis a,
-    E_a = sum_slabs |sum V|^2 / n_slab, and sum |V|^2. Uncorrelated velocities of zero total
+    E: (n_samples, 10) from :func:`granshear.edmd.kernels.slab_flow`: per axis a and velocity
+    component c, sum_slabs (sum V_c)^2 / n_slab (summed over c: E_a), and sum |V|^2. Uncorrelated velocities of zero total
     momentum give E_a = 3 T (n_slabs - 1) on average (each slab mean is noise), so the share of
     the kinetic energy in the slabs' mean flows is (E_a - 3 T (n_slabs - 1)) / sum |V|^2, with
     3 T = sum |V|^2 / N: ~0 in a uniform state (its index E_a / (3 T (n_slabs - 1)) ~1).
@@ -329,11 +329,12 @@ def secondary_flow(E, N: int, n_slabs: int, flags: list) -> tuple[bool | None, d
     direction, is reported, not used (modes varying along x are sheared away)."""
     if E.shape[0] < 20:
         return None, {}
-    noise = E[:, 3:4] / N * (n_slabs - 1)
-    series = (E[:, :3] - noise) / E[:, 3:4]
+    tot = E[:, 9:10]
+    noise = tot / N * (n_slabs - 1)
+    series = (E[:, :9].reshape(-1, 3, 3).sum(axis=2) - noise) / tot
     share, err = np.array([mean_sem(series[:, a], [], f"flow_share_{ax}")
                            for a, ax in enumerate("xyz")]).T
-    index = (E[:, :3] / noise).mean(axis=0)
+    index = (E[:, :9].reshape(-1, 3, 3).sum(axis=2) / noise).mean(axis=0)
     info = {"flow_share": dict(zip("xyz", map(float, share))),
             "flow_share_err": dict(zip("xyz", map(float, err))),
             "flow_index": dict(zip("xyz", map(float, index))),
@@ -402,8 +403,9 @@ class ShearRun:
         self.prof_v = np.zeros((cap, self.n_bins))
         self.n_slabs = slab_bins(self.sys.L)
         self.slabs = np.zeros((cap, 3, self.n_slabs))   # per-sample slab counts along x, y, z
-        self.flow = np.zeros((cap, 4))      # per-sample slab mean-flow energies (slab_flow)
-        self._flow_work = (np.zeros((3, self.n_slabs)), np.zeros((3, self.n_slabs, 3)))
+        # (written with self.flow by kernels.slab_flow)
+        self.flow = np.zeros((cap, 10))     # per-sample slab mean-flow energies (slab_flow)
+        self._vsum = np.zeros((3, self.n_slabs, 3))     # slab_flow's scratch space
         self.n_samples = 0
         self.idle = 0
         self.n_events = 0.0
@@ -442,9 +444,8 @@ class ShearRun:
         self.S[ns, 1:] = a[:15]
         K.y_profile(sysm.pos, sysm.vel, self.gamma_dot, sysm.L, self.n_bins, self.prof_c[ns],
                     self.prof_v[ns])
-        K.slab_counts(sysm.pos, sysm.L, self.n_slabs, self.slabs[ns])
-        K.slab_flow(sysm.pos, sysm.vel, self.gamma_dot, sysm.L, self.n_slabs, *self._flow_work,
-                    self.flow[ns])
+        K.slab_flow(sysm.pos, sysm.vel, self.gamma_dot, sysm.L, self.n_slabs, self.slabs[ns],
+                    self._vsum, self.flow[ns])
         self.n_samples = ns = ns + 1
         Tcur = (a[K.A_KXX] + a[K.A_KYY] + a[K.A_KZZ]) / (3.0 * N * dt)
         self.prog.update(sysm.n_collisions, T=float(Tcur), t=float(sysm.time))
@@ -462,8 +463,8 @@ class ShearRun:
         self.wall_seconds = time.perf_counter() - self.t0
 
     # ------------------------------------------------------------------ checkpoints
-    _NOT_STATE = ("sys", "prog", "law", "opt", "t0", "_flow_work")  # objects, arguments, the
-    # wall clock, scratch space
+    _NOT_STATE = ("sys", "prog", "law", "opt", "t0", "_vsum")   # objects, arguments, the wall
+    # clock, scratch space
 
     def state(self) -> dict:
         """The run's whole state (its per-sample tables and counters, and every array and

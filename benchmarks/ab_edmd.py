@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import importlib
 import os
-import shutil
 import statistics
 import sys
 import tempfile
@@ -35,7 +34,6 @@ import time
 from pathlib import Path
 
 OUT = Path(__file__).resolve().parent / "out" / "ab_edmd.json"
-_CACHE_ROOT: list[str] = []     # the per-variant caches' root, made by the first load()
 KEYS = {"cell": float, "N": int, "bpe": float, "target": float, "relabel": float, "state": str,
         "hugepages": int, "interleave": int, "comoving": int, "tilt": float, "margin": float,
         "prefetch": int}
@@ -60,8 +58,9 @@ def parse(spec):
     return str(Path(src).resolve()), kw
 
 
-def load(src, kw):
-    """A warmed-up System built by the granshear found in src (modules re-imported per variant)."""
+def load(src, kw, cache_root):
+    """A warmed-up System built by the granshear found in src (modules re-imported per variant),
+    compiled into a new numba cache under cache_root."""
     for k in [k for k in sys.modules if k == "granshear" or k.startswith("granshear.")]:
         del sys.modules[k]
     # every variant compiles in this process, into a cache of its own: two trees whose kernels
@@ -71,9 +70,7 @@ def load(src, kw):
     # bind correctly from the shared cache: checked with a marker written by one tree's
     # scan_two.)
     import numba
-    if not _CACHE_ROOT:
-        _CACHE_ROOT.append(tempfile.mkdtemp(prefix="ab_edmd_"))
-    numba.config.CACHE_DIR = tempfile.mkdtemp(prefix="ab_edmd_cache_", dir=_CACHE_ROOT[0])
+    numba.config.CACHE_DIR = tempfile.mkdtemp(prefix="ab_edmd_cache_", dir=cache_root)
     sys.path.insert(0, src)
     try:
         edmd = importlib.import_module("granshear.edmd")
@@ -114,7 +111,13 @@ def main(argv):
     if len(variants) < 2:
         raise SystemExit("give at least two variants (the first is the reference)\n\n" + __doc__)
     load_start = os.getloadavg()
-    systems = [load(src, kw) for src, kw in variants]
+    with tempfile.TemporaryDirectory(prefix="ab_edmd_") as cache_root:
+        systems = [load(src, kw, cache_root) for src, kw in variants]
+        measure(argv, systems, load_start)
+
+
+def measure(specs, systems, load_start):
+    """Alternate the systems in chunks of M collisions for ROUNDS rounds; print, write JSON."""
     rounds = int(os.environ.get("ROUNDS", 20))
     M = int(os.environ.get("M", 200_000))
     rates = [[] for _ in systems]
@@ -131,7 +134,7 @@ def main(argv):
         return a[int(p * (len(a) - 1))]
 
     rows = []
-    for v, spec in enumerate(argv):
+    for v, spec in enumerate(specs):
         ratio = [b / a for a, b in zip(rates[0], rates[v])]
         rows.append(dict(variant=spec, max=max(rates[v]), p75=q(rates[v], 0.75),
                          median=statistics.median(rates[v]), ratio_median=statistics.median(ratio),
@@ -146,8 +149,4 @@ def main(argv):
 
 
 if __name__ == "__main__":
-    try:
-        main(sys.argv[1:])
-    finally:
-        for root in _CACHE_ROOT:
-            shutil.rmtree(root, ignore_errors=True)
+    main(sys.argv[1:])
